@@ -1,0 +1,561 @@
+"""The Saccade-Tree agent: Table I, the main loop of the paper.
+
+``SaccadeTreeAgent(**config)`` only stores its settings; :meth:`learn` builds
+``codebook_``, ``tree_`` and ``q_table_`` by alternating
+
+1. a **tree-update phase** (RL fixed, Table I lines 3-9): ``max_episodes``
+   episodes with the current policy; at each step the TD error ``Delta_t``
+   (eq. 3) is stored with the values of the leaf's candidate tests (eq. 5, 8);
+2. **refinement** (lines 10-14): every leaf with more than ``mem_threshold``
+   items that Table II finds aliased is split on the candidate of eq. 6 with
+   the largest variance reduction; a leaf none of whose candidates reduces the
+   variance keeps its place, draws fresh candidates and stays aliased; memories
+   are then cleared;
+3. a **policy phase** (tree fixed, lines 15-20): ``max_episodes`` episodes of
+   Q-learning (eq. 2).
+
+until a tree-update phase finds no aliased leaf and Q has settled (SPEC.md 3:
+extra policy phases are run, up to ``max_settle_phases``, until a phase changes
+no greedy action and its mean |Delta| is below ``settle_tolerance``), or
+``max_iterations``. The tree is then post-pruned. Calling :meth:`learn` again
+(on a changed environment, section III.D) keeps growing the same tree.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from learner.candidates import CandidateGenerator
+from learner.codebook import Codebook
+from learner.config import AgentConfig
+from learner.events import (
+    POLICY,
+    TREE_UPDATE,
+    Callback,
+    CallbackList,
+    EpisodeEvent,
+    PhaseEvent,
+    StepEvent,
+)
+from learner.foa import FoaExtractor
+from learner.history import History
+from learner.memory import LeafMemory, is_aliased, largest_mean_delta
+from learner.percept import Percept
+from learner.pruning import prune
+from learner.qtable import QTable
+from learner.refinement import best_split
+from learner.tree import SaccadeTree, Traversal
+
+MODEL_FORMAT = "saccade-tree-model"
+MODEL_VERSION = 1
+#: Simulated time per decision when the environment reports no clock of its own.
+DEFAULT_STEP_SECONDS = 0.1
+
+
+class NotFittedError(RuntimeError):
+    """The agent was asked to act before it learned (or loaded) a model."""
+
+
+@dataclass
+class PhaseStats:
+    """What one phase measured."""
+
+    mean_return: float
+    success_rate: float
+    mean_abs_delta: float
+    steps: int
+    visited: frozenset
+
+
+class SaccadeTreeAgent:
+    """Learns where to look and what to do (paper section II).
+
+    Parameters are the fields of :class:`learner.config.AgentConfig`, given as
+    keywords or as ``config=``.
+
+    Learned attributes (after :meth:`learn` or :meth:`load`): ``codebook_``,
+    ``tree_``, ``q_table_``, ``converged_``, ``curve_`` (one record per phase),
+    ``unresolved_`` (aliased leaves no candidate could split).
+    """
+
+    method = "saccade-tree"
+
+    def __init__(self, config: AgentConfig | None = None, **settings):
+        if config is not None and settings:
+            raise ValueError("give either config= or keyword settings, not both")
+        self.config = config if config is not None else AgentConfig(**settings)
+        self.tree_: SaccadeTree | None = None
+
+    # -- public API ----------------------------------------------------------------
+    @property
+    def is_fitted(self) -> bool:
+        return self.tree_ is not None
+
+    def learn(
+        self,
+        env,
+        callbacks=(),
+        progress: bool = False,
+        max_iterations: int | None = None,
+        resume: bool = False,
+        on_iteration=None,
+        codebook: Codebook | None = None,
+    ) -> SaccadeTreeAgent:
+        """Run Table I on ``env`` (a Gymnasium environment with a discrete action space).
+
+        Parameters
+        ----------
+        callbacks : iterable of :class:`learner.events.Callback`
+            Observers of every step, episode, phase and tree change.
+        progress : bool
+            Show a progress bar over iterations.
+        max_iterations : int, optional
+            Overrides ``config.max_iterations`` for this call.
+        resume : bool
+            Continue an interrupted call (from a checkpoint) instead of starting a
+            new one: its iteration count and visit counts carry on.
+        on_iteration : callable, optional
+            ``on_iteration(agent)`` after each iteration, e.g. to save a checkpoint.
+        codebook : Codebook, optional
+            A fitted codebook to use instead of fitting one on images gathered from ``env``.
+        """
+        callback = CallbackList(
+            list(callbacks) if not isinstance(callbacks, Callback) else [callbacks]
+        )
+        if not self.is_fitted:
+            self._initialize(env, codebook)
+        if not resume or self.call_iteration_ is None:
+            self.call_iteration_ = 0
+            self.visits_ = Counter()
+            self.settle_rounds_ = 0
+            self.finished_ = False
+            self.converged_ = False
+        self._env_seed = int(self.rng_.integers(2**31 - 1))
+        bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
+        bar = tqdm(
+            total=bound,
+            initial=min(self.call_iteration_, bound),
+            disable=not progress,
+            desc="phases",
+            unit="iter",
+        )
+        try:
+            while self.call_iteration_ < bound and not self.finished_:
+                self.call_iteration_ += 1
+                self._iterate(env, callback)
+                bar.update(1)
+                bar.set_postfix(
+                    states=self.tree_.n_leaves, depth=f"{self.tree_.average_depth():.2f}"
+                )
+                if on_iteration is not None:
+                    on_iteration(self)
+        finally:
+            bar.close()
+        if self.config.prune:
+            prune(self.tree_, self.q_table_, self.visits_)
+            callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
+        self.call_iteration_ = None
+        return self
+
+    def begin_episode(self) -> None:
+        """Forget the history: the next :meth:`act` starts an episode."""
+        self._require_fitted()
+        self._history.reset()
+
+    def act(self, observation) -> int:
+        """The greedy action for ``observation``, given this episode's history so far."""
+        return self.decide(observation)[1]
+
+    def decide(self, observation) -> tuple[Traversal, int]:
+        """Traverse the tree on ``observation`` (history included); return the traversal and greedy action."""
+        self._require_fitted()
+        percept = self._percept(observation)
+        traversal = self.tree_.traverse(percept)
+        action = self.q_table_.greedy(traversal.leaf)
+        self._history.push(action, traversal.leaf)
+        return traversal, action
+
+    def perception_cost(self) -> dict:
+        """Cost counters of the FOA extractor since the last reset (SPEC.md 5)."""
+        self._require_fitted()
+        extractor = self.extractor_
+        return {
+            "extractions": extractor.n_extractions,
+            "pixels_processed": extractor.pixels_processed,
+            "seconds": extractor.seconds,
+            "cache_hits": extractor.cache_hits,
+        }
+
+    def summary(self) -> dict:
+        """States, depth, phases and convergence (SPEC.md 5)."""
+        self._require_fitted()
+        return {
+            "method": self.method,
+            "n_states": self.tree_.n_leaves,
+            "n_nodes": len(self.tree_.nodes),
+            "avg_depth": self.tree_.average_depth(),
+            "phases": sum(1 for record in self.curve_ if record["kind"] == TREE_UPDATE),
+            "converged": bool(self.converged_),
+            "unresolved_aliased_leaves": sorted(self.unresolved_),
+        }
+
+    # -- persistence ---------------------------------------------------------------
+    def to_dict(self) -> dict:
+        self._require_fitted()
+        return {
+            "format": MODEL_FORMAT,
+            "version": MODEL_VERSION,
+            "method": self.method,
+            "config": self.config.to_dict(),
+            "image_shape": list(self.image_shape_),
+            "n_actions": self.q_table_.n_actions,
+            "action_names": list(self.action_names_),
+            "codebook": self.codebook_.to_dict(),
+            "tree": self.tree_.to_dict(),
+            "q_table": self.q_table_.to_dict(),
+            "progress": {
+                "rng_state": self.rng_.bit_generator.state,
+                "call_iteration": self.call_iteration_,
+                "visits": sorted(self.visits_.items()),
+                "settle_rounds": self.settle_rounds_,
+                "finished": self.finished_,
+                "converged": self.converged_,
+                "unresolved": sorted(self.unresolved_),
+                "phase_index": self.phase_index_,
+                "episode_index": self.episode_index_,
+                "clock_ns": self.clock_ns_,
+                "curve": self.curve_,
+            },
+        }
+
+    def save(self, path) -> Path:
+        """Write the whole model (codebook, tree, Q-table, learning state) as JSON, atomically."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(path.name + ".tmp")
+        temporary.write_text(json.dumps(self.to_dict()))
+        temporary.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path) -> SaccadeTreeAgent:
+        """Read a model written by :meth:`save`; a corrupt file raises ``ValueError`` naming it."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no model file at {path}; train one first or check the path")
+        try:
+            data = json.loads(path.read_text())
+            if data.get("format") != MODEL_FORMAT:
+                raise ValueError(f"format is {data.get('format')!r}, not {MODEL_FORMAT!r}")
+            return cls.from_dict(data)
+        except (ValueError, KeyError, TypeError) as error:
+            raise ValueError(
+                f"{path} is not a readable saccade-tree model ({type(error).__name__}: {error}); "
+                "re-train, or load an earlier checkpoint"
+            ) from error
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SaccadeTreeAgent:
+        from learner import methods
+
+        agent_class = methods.agent_class(data.get("method", "saccade-tree"))
+        if not issubclass(agent_class, cls):
+            raise ValueError(f"the model is a {data['method']!r} model, not {cls.method!r}")
+        agent = agent_class(AgentConfig.from_dict(data["config"]))
+        agent.image_shape_ = tuple(data["image_shape"])
+        agent.action_names_ = tuple(data["action_names"])
+        agent.codebook_ = Codebook.from_dict(data["codebook"])
+        agent._build_perception()
+        agent.tree_ = SaccadeTree.from_dict(data["tree"])
+        agent.q_table_ = QTable.from_dict(data["q_table"])
+        progress = data["progress"]
+        agent.rng_ = np.random.default_rng()
+        agent.rng_.bit_generator.state = progress["rng_state"]
+        agent.call_iteration_ = progress["call_iteration"]
+        agent.visits_ = Counter({int(k): int(v) for k, v in progress["visits"]})
+        agent.settle_rounds_ = int(progress["settle_rounds"])
+        agent.finished_ = bool(progress["finished"])
+        agent.converged_ = bool(progress["converged"])
+        agent.unresolved_ = set(progress["unresolved"])
+        agent.phase_index_ = int(progress["phase_index"])
+        agent.episode_index_ = int(progress["episode_index"])
+        agent.clock_ns_ = int(progress["clock_ns"])
+        agent.curve_ = list(progress["curve"])
+        return agent
+
+    # -- set-up --------------------------------------------------------------------
+    def _require_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError(
+                f"this {type(self).__name__} has not learned yet: call learn(env) or load(path) first"
+            )
+
+    def _image(self, observation) -> np.ndarray:
+        if isinstance(observation, dict):
+            key = self.config.observation_key
+            if key not in observation:
+                raise ValueError(
+                    f"observation has no {key!r} entry (keys: {sorted(observation)}); set observation_key"
+                )
+            return observation[key]
+        return observation
+
+    def _initialize(self, env, codebook: Codebook | None) -> None:
+        space = env.action_space
+        if not hasattr(space, "n"):
+            raise ValueError(f"Saccade-Tree needs a discrete action space, got {space}")
+        config = self.config
+        self.rng_ = np.random.default_rng(config.seed)
+        images = self._gather_codebook_images(env)
+        image = images[0]
+        if codebook is None:
+            codebook = Codebook(config.n_codewords, config.codebook_max_descriptors, config.seed)
+            codebook.fit(images)
+        elif codebook.centers_ is None:
+            raise ValueError("the codebook passed to learn() is not fitted")
+        self.codebook_ = codebook
+        self.image_shape_ = tuple(image.shape)
+        names = getattr(env.unwrapped, "ACTION_NAMES", None)
+        self.action_names_ = tuple(names) if names else tuple(f"action {a}" for a in range(space.n))
+        self._build_perception()
+        self.extractor_.check_image(image)
+        self.tree_ = SaccadeTree()
+        self.q_table_ = QTable(int(space.n))
+        self.tree_.nodes[self.tree_.root].candidates = self._draw_candidates(self.tree_.root)
+        self.call_iteration_ = None
+        self.unresolved_ = set()
+        self.phase_index_ = 0
+        self.episode_index_ = 0
+        self.clock_ns_ = 0
+        self.curve_ = []
+
+    def _gather_codebook_images(self, env) -> list[np.ndarray]:
+        """The random sample ``Q`` of section II.A: observations along random walks."""
+        images = []
+        observation, _ = env.reset(seed=int(self.rng_.integers(2**31 - 1)))
+        while len(images) < self.config.codebook_images:
+            images.append(self._image(observation))
+            observation, _, terminated, truncated, _ = env.step(
+                int(self.rng_.integers(env.action_space.n))
+            )
+            if terminated or truncated:
+                observation, _ = env.reset()
+        return images
+
+    def _build_perception(self) -> None:
+        config = self.config
+        self.extractor_ = FoaExtractor(
+            self.codebook_, config.radius, config.extractor, config.foa_margin, config.cache_size
+        )
+        height, width = self.image_shape_[:2]
+        self.candidates_ = CandidateGenerator(
+            width,
+            height,
+            config.radius,
+            config.n_candidates,
+            config.candidate_mode,
+            config.history_depth,
+            config.relative_step or None,
+        )
+        self._history = History(config.history_depth)
+
+    def _draw_candidates(self, leaf: int) -> tuple:
+        return self.candidates_.draw(self.tree_.path_tests(leaf), self.rng_)
+
+    def _percept(self, observation, history: History | None = None) -> Percept:
+        image = self._image(observation)
+        if image.shape != self.image_shape_:
+            raise ValueError(
+                f"observation image has shape {image.shape}, the model was learned on {self.image_shape_}"
+            )
+        return Percept(image, self.extractor_, history if history is not None else self._history)
+
+    # -- Table I -------------------------------------------------------------------
+    def _iterate(self, env, callback: CallbackList) -> None:
+        """One pass of Table I's loop: tree-update phase, refinement, policy phase.
+
+        A phase that finds no aliased leaf ends learning only once Q has settled:
+        every (leaf, action) it tried has a mean TD error below
+        ``settle_tolerance``. Until then (at most ``max_settle_phases`` times)
+        another policy phase runs and the check is repeated (SPEC.md 3).
+        """
+        config = self.config
+        n_actions = self.q_table_.n_actions
+        memories, stats = self._run_phase(env, TREE_UPDATE, callback)
+        aliased = [
+            leaf
+            for leaf, memory in sorted(memories.items())
+            if len(memory) > config.mem_threshold and is_aliased(memory, n_actions, config.aliasing_threshold)
+        ]
+        n_splits = self._refine(aliased, memories)
+        self._end_phase(TREE_UPDATE, stats, callback, n_aliased=len(aliased), n_splits=n_splits)
+        if n_splits:
+            callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
+        if not aliased:
+            q_error = max((largest_mean_delta(m, n_actions) for m in memories.values()), default=0.0)
+            if q_error < config.settle_tolerance or self.settle_rounds_ >= config.max_settle_phases:
+                self.converged_ = not self.unresolved_
+                self.finished_ = True
+                return
+            self.settle_rounds_ += 1
+        _, stats = self._run_phase(env, POLICY, callback)
+        self._end_phase(POLICY, stats, callback)
+
+    def _refine(self, aliased: list[int], memories: dict[int, LeafMemory]) -> int:
+        """Table III for every aliased leaf; returns the number of leaves split."""
+        self.unresolved_ = set()
+        n_splits = 0
+        for leaf in aliased:
+            split = best_split(memories[leaf], self.q_table_.n_actions, self.config.min_gain)
+            if split is None:
+                self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
+                self.unresolved_.add(leaf)
+                continue
+            test = self.tree_.nodes[leaf].candidates[split.candidate]
+            children = self.tree_.split(leaf, test, split.value_counts)
+            self.q_table_.inherit(leaf, children)
+            for child in children:
+                self.tree_.nodes[child].candidates = self._draw_candidates(child)
+            n_splits += 1
+        return n_splits
+
+    def _run_phase(self, env, kind: str, callback: CallbackList):
+        """``max_episodes`` episodes; Q-learning in a policy phase, memories in a tree-update phase."""
+        config = self.config
+        memories: dict[int, LeafMemory] = {}
+        history = self._history
+        returns, successes, abs_deltas, visited = [], 0, [], set()
+        for _ in range(config.max_episodes):
+            episode = self.episode_index_
+            self.episode_index_ += 1
+            full = callback.wants_full_episode(episode)
+            observation, info = self._reset(env)
+            history.reset()
+            percept = self._percept(observation)
+            traversal = self.tree_.traverse(percept, count=True)
+            episode_time = float(info.get("time", 0.0))
+            episode_return, step, reward = 0.0, 0, 0.0
+            while True:
+                state = traversal.leaf
+                action = self.q_table_.select(
+                    state, self.rng_, config.selection, config.epsilon, config.temperature
+                )
+                if kind == TREE_UPDATE:
+                    leaf = self.tree_.nodes[state]
+                    values = [test.read(percept) for test in leaf.candidates]
+                observation, reward, terminated, truncated, info = env.step(action)
+                reward = float(reward)
+                history.push(action, state)
+                self.visits_[state] += 1
+                visited.add(state)
+                if not terminated:
+                    next_percept = self._percept(observation)
+                    next_traversal = self.tree_.traverse(next_percept, count=True)
+                next_state = state if terminated else next_traversal.leaf
+                if kind == POLICY:
+                    delta = self.q_table_.update(
+                        state,
+                        action,
+                        reward,
+                        next_state,
+                        terminated,
+                        config.learning_rate,
+                        config.discount,
+                    )
+                else:
+                    delta = self.q_table_.td_error(
+                        state, action, reward, next_state, terminated, config.discount
+                    )
+                    memory = memories.get(state)
+                    if memory is None:
+                        memory = memories[state] = LeafMemory(leaf.candidates)
+                    memory.add(values, action, delta)
+                abs_deltas.append(abs(delta))
+                episode_return += reward
+                now = float(info.get("time", episode_time + DEFAULT_STEP_SECONDS))
+                self.clock_ns_ += max(1, int(round((now - episode_time) * 1e9)))
+                episode_time = now
+                if full:
+                    callback.on_step(
+                        StepEvent(
+                            time_ns=self.clock_ns_,
+                            phase=self.phase_index_,
+                            phase_kind=kind,
+                            episode=episode,
+                            step=step,
+                            image=percept.image,
+                            scanpath=traversal.scanpath,
+                            words=traversal.words,
+                            radius=config.radius,
+                            state=state,
+                            action=action,
+                            action_name=self.action_names_[action],
+                            reward=reward,
+                            td_error=delta,
+                            terminated=bool(terminated),
+                            truncated=bool(truncated),
+                            info=info,
+                        )
+                    )
+                step += 1
+                if terminated or truncated:
+                    break
+                percept, traversal = next_percept, next_traversal
+            success = bool(terminated and reward > 0)
+            successes += success
+            returns.append(episode_return)
+            callback.on_episode_end(
+                EpisodeEvent(
+                    self.clock_ns_, self.phase_index_, kind, episode, step, episode_return, success
+                )
+            )
+        stats = PhaseStats(
+            mean_return=float(np.mean(returns)),
+            success_rate=successes / config.max_episodes,
+            mean_abs_delta=float(np.mean(abs_deltas)) if abs_deltas else 0.0,
+            steps=len(abs_deltas),
+            visited=frozenset(visited),
+        )
+        return memories, stats
+
+    def _reset(self, env):
+        if self._env_seed is not None:
+            seed, self._env_seed = self._env_seed, None
+            return env.reset(seed=seed)
+        return env.reset()
+
+    def _end_phase(self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0) -> None:
+        record = {
+            "phase": self.phase_index_,
+            "kind": kind,
+            "n_states": self.tree_.n_leaves,
+            "avg_depth": self.tree_.average_depth(),
+            "mean_return": stats.mean_return,
+            "success_rate": stats.success_rate,
+            "mean_abs_td": stats.mean_abs_delta if math.isfinite(stats.mean_abs_delta) else None,
+            "steps": stats.steps,
+            "n_aliased": n_aliased,
+            "n_splits": n_splits,
+        }
+        self.curve_.append(record)
+        callback.on_phase_end(
+            PhaseEvent(
+                self.clock_ns_,
+                self.phase_index_,
+                kind,
+                record["n_states"],
+                record["avg_depth"],
+                stats.mean_return,
+                stats.success_rate,
+                n_aliased,
+                n_splits,
+            )
+        )
+        self.phase_index_ += 1

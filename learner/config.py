@@ -1,0 +1,129 @@
+"""The Saccade-Tree agent's configuration: data, with the paper's defaults."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from learner.candidates import CANDIDATE_MODES
+from learner.foa import EXTRACTORS
+from learner.qtable import SELECTIONS
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Every setting of :class:`learner.agent.SaccadeTreeAgent`.
+
+    Defaults follow the paper's gridworld (Fig. 1: ``q = 8``, ``r = 10``) where
+    it gives them; the rest are ours and documented in ``docs/algorithm.md``.
+    """
+
+    radius: int = 10
+    """FOA radius ``r`` in pixels (section II.A)."""
+    n_candidates: int = 8
+    """``q``, candidate saccades per leaf (section II.D)."""
+    n_codewords: int = 5
+    """``|T|``, k-means clusters of SIFT descriptors (section II.A); EMPTY is one more value."""
+    extractor: str = "f2"
+    """Which keypoint in the FOA gives the word: ``f1`` nearest the centre, ``f2`` strongest (eq. 1)."""
+    candidate_mode: str = "random"
+    """``random`` FOAs, or ``relative`` to the end of the saccade that led to the leaf (section II.D)."""
+    relative_step: int = 0
+    """Distance in pixels of relative candidates from the last FOA; 0 means ``2 r``."""
+    history_depth: int = 0
+    """``n`` of eq. 7: lags of previous actions and states offered as candidates (section III.B)."""
+    learning_rate: float = 0.5
+    """``alpha`` of eq. 2."""
+    discount: float = 0.9
+    """``gamma`` of eq. 2 and 3."""
+    selection: str = "epsilon-greedy"
+    """Action selection in both phases: ``epsilon-greedy`` or ``softmax``."""
+    epsilon: float = 0.2
+    """Exploration rate of epsilon-greedy selection."""
+    temperature: float = 0.1
+    """Temperature of softmax selection."""
+    max_episodes: int = 100
+    """``maxEpisodes`` of Table I: episodes per phase."""
+    max_iterations: int = 30
+    """``max iterations`` of Table I: tree-update phases at most in one ``learn`` call."""
+    mem_threshold: int = 10
+    """``memThreshold`` of Table I: a leaf needs more items than this to be refined."""
+    aliasing_threshold: float = 0.001
+    """``aliasingThreshold`` of Table II, on the variance of Delta per action."""
+    min_gain: float = 1e-6
+    """Smallest variance reduction (eq. 6) that justifies a split."""
+    settle_tolerance: float = 0.02
+    """Q has settled when, in a tree-update phase, every (leaf, action) tried has a mean
+    |Delta| below this (SPEC.md 3: no aliasing is not yet a learned policy)."""
+    max_settle_phases: int = 10
+    """Bound on the extra policy phases run to let Q settle once no leaf is aliased."""
+    codebook_images: int = 40
+    """Images gathered by random exploration to fit the codebook (the sample ``Q``)."""
+    codebook_max_descriptors: int = 20000
+    """SIFT descriptors kept for k-means."""
+    foa_margin: int = 8
+    """Pixels cropped around a FOA so SIFT can find keypoints near its rim."""
+    cache_size: int = 200_000
+    """Words cached per (image content, FOA); 0 disables. The cache never changes a result."""
+    prune: bool = True
+    """Post-prune after learning (end of Table I)."""
+    observation_key: str = "image"
+    """Key of the image in dict observations (the e-puck's); ignored for image observations."""
+    seed: int = 0
+    """Seeds everything: codebook sample, candidates, exploration, environment resets."""
+
+    def __post_init__(self):
+        positive_ints = (
+            "radius",
+            "n_codewords",
+            "max_episodes",
+            "max_iterations",
+            "codebook_images",
+        )
+        for name in positive_ints:
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+        for name in (
+            "n_candidates",
+            "history_depth",
+            "mem_threshold",
+            "relative_step",
+            "max_settle_phases",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < 0:
+                raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
+        if self.n_candidates + 2 * self.history_depth < 1:
+            raise ValueError("a leaf needs candidates: set n_candidates >= 1 or history_depth >= 1")
+        if self.extractor not in EXTRACTORS:
+            raise ValueError(f"extractor must be one of {EXTRACTORS}, got {self.extractor!r}")
+        if self.candidate_mode not in CANDIDATE_MODES:
+            raise ValueError(
+                f"candidate_mode must be one of {CANDIDATE_MODES}, got {self.candidate_mode!r}"
+            )
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+        if not 0 < self.learning_rate <= 1:
+            raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate!r}")
+        if not 0 <= self.discount <= 1:
+            raise ValueError(f"discount must be in [0, 1], got {self.discount!r}")
+        if not 0 <= self.epsilon <= 1:
+            raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon!r}")
+        if self.temperature <= 0:
+            raise ValueError(f"temperature must be positive, got {self.temperature!r}")
+        for name in ("aliasing_threshold", "min_gain", "settle_tolerance"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> AgentConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown agent settings {unknown}; valid settings are {sorted(known)}"
+            )
+        return cls(**data)

@@ -1,0 +1,176 @@
+"""The word at a focus of attention (paper eq. 1, SPEC.md 1).
+
+A FOA is a circle of radius ``r`` centred at pixel ``(x, y)`` (x right, y
+down). Its word is computed **locally**: the FOA is cropped with the margin SIFT
+needs, keypoints are detected in the crop only, those whose centre lies within
+``r`` of the FOA centre are kept, and one is chosen:
+
+- ``f1`` ("nearest"): the keypoint nearest the FOA centre;
+- ``f2`` ("strongest"): the keypoint with the largest detector response, our
+  reading of the paper's "highest magnitude".
+
+Its descriptor maps to the nearest codeword; with no keypoint in the FOA the
+word is ``EMPTY`` (``n_codewords``). The cost is O(pi r^2) pixels per FOA, never
+a full-image pass (section IV).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+
+from learner.codebook import Codebook, to_gray
+
+EXTRACTORS = ("f1", "f2")
+
+
+def valid_centre_ranges(width: int, height: int, radius: int) -> tuple[range, range]:
+    """Centres that keep the whole circle inside the image: ``r <= x < W - r``, ``r <= y < H - r``."""
+    xs, ys = range(radius, width - radius), range(radius, height - radius)
+    if len(xs) == 0 or len(ys) == 0:
+        raise ValueError(
+            f"a FOA of radius {radius} cannot fit a {width}x{height} image; "
+            f"use a radius below {min(width, height) // 2}"
+        )
+    return xs, ys
+
+
+class FoaExtractor:
+    """Reads the codeword at a FOA, with a cache for images that recur.
+
+    Parameters
+    ----------
+    codebook : Codebook
+        The fitted codebook of section II.A.
+    radius : int
+        FOA radius ``r`` in pixels.
+    extractor : {"f1", "f2"}
+        Which keypoint inside the FOA gives the word (eq. 1).
+    margin : int
+        Extra pixels cropped around the FOA so that SIFT can detect keypoints
+        near the circle's edge (it ignores a border and needs a window).
+    cache_size : int
+        Words kept per (image content, FOA); 0 disables the cache. Words are a
+        pure function of the pixels and the FOA, so the cache never changes a result.
+    """
+
+    def __init__(
+        self,
+        codebook: Codebook,
+        radius: int,
+        extractor: str = "f2",
+        margin: int = 8,
+        cache_size: int = 200_000,
+    ):
+        if int(radius) != radius or radius <= 0:
+            raise ValueError(f"radius must be a positive whole number of pixels, got {radius!r}")
+        if extractor not in EXTRACTORS:
+            raise ValueError(f"extractor must be one of {EXTRACTORS}, got {extractor!r}")
+        if margin < 0:
+            raise ValueError(f"margin must be >= 0, got {margin!r}")
+        self.codebook = codebook
+        self.radius = int(radius)
+        self.extractor = extractor
+        self.margin = int(margin)
+        self.cache_size = int(cache_size)
+        self._sift = cv2.SIFT_create()
+        self._cache: OrderedDict = OrderedDict()
+        self.reset_counters()
+
+    def reset_counters(self) -> None:
+        """Zero the cost counters (extractions run, pixels processed, seconds, cache hits)."""
+        self.n_extractions = 0
+        self.pixels_processed = 0
+        self.seconds = 0.0
+        self.cache_hits = 0
+
+    @staticmethod
+    def image_key(image: np.ndarray) -> bytes:
+        """A digest of the image's content, the cache's key."""
+        digest = hashlib.blake2b(digest_size=16)
+        digest.update(str(image.shape).encode())
+        digest.update(np.ascontiguousarray(image).data)
+        return digest.digest()
+
+    def check_image(self, image: np.ndarray) -> None:
+        """Raise ``ValueError`` naming the problem when ``image`` cannot be read."""
+        if not isinstance(image, np.ndarray) or image.dtype != np.uint8:
+            raise ValueError(
+                f"images must be uint8 numpy arrays, got {type(image).__name__} "
+                f"of dtype {getattr(image, 'dtype', None)}"
+            )
+        if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] not in (1, 3)):
+            raise ValueError(f"images must be H x W or H x W x 3, got shape {image.shape}")
+        valid_centre_ranges(image.shape[1], image.shape[0], self.radius)
+
+    def word(self, image: np.ndarray, x: int, y: int, key: bytes | None = None) -> int:
+        """The codeword at the FOA centred at ``(x, y)`` of ``image`` (EMPTY if no keypoint)."""
+        if self.cache_size and key is not None:
+            cached = self._cache.get((key, x, y))
+            if cached is not None:
+                self.cache_hits += 1
+                return cached
+        started = time.perf_counter()
+        word = self._compute(image, x, y)
+        self.seconds += time.perf_counter() - started
+        if self.cache_size and key is not None:
+            self._remember((key, x, y), word)
+        return word
+
+    def bag_of_words(self, image: np.ndarray, key: bytes | None = None) -> frozenset[int]:
+        """Every codeword that occurs anywhere in ``image``: a full-image SIFT pass.
+
+        This is the RLVC baseline's perception (:mod:`learner.rlvc`), counted in
+        the same cost counters; Saccade-Tree never calls it.
+        """
+        if self.cache_size and key is not None:
+            cached = self._cache.get((key, "bag"))
+            if cached is not None:
+                self.cache_hits += 1
+                return cached
+        started = time.perf_counter()
+        gray = to_gray(image)
+        _, descriptors = self._sift.detectAndCompute(gray, None)
+        words = () if descriptors is None else self.codebook.predict(descriptors)
+        bag = frozenset(int(w) for w in words)
+        self.seconds += time.perf_counter() - started
+        self.n_extractions += 1
+        self.pixels_processed += gray.size
+        if self.cache_size and key is not None:
+            self._remember((key, "bag"), bag)
+        return bag
+
+    def _remember(self, key, value) -> None:
+        self._cache[key] = value
+        if len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+
+    def _compute(self, image: np.ndarray, x: int, y: int) -> int:
+        height, width = image.shape[:2]
+        reach = self.radius + self.margin
+        x0, y0 = max(0, x - reach), max(0, y - reach)
+        x1, y1 = min(width, x + reach + 1), min(height, y + reach + 1)
+        crop = image[y0:y1, x0:x1]
+        if crop.ndim == 3:
+            crop = cv2.cvtColor(crop, cv2.COLOR_RGB2GRAY) if crop.shape[2] == 3 else crop[:, :, 0]
+        self.n_extractions += 1
+        self.pixels_processed += crop.shape[0] * crop.shape[1]
+        keypoints, descriptors = self._sift.detectAndCompute(np.ascontiguousarray(crop), None)
+        if not keypoints:
+            return self.codebook.empty
+        points = np.array([kp.pt for kp in keypoints], dtype=np.float64)
+        offsets = points - (x - x0, y - y0)
+        distances = np.hypot(offsets[:, 0], offsets[:, 1])
+        inside = np.flatnonzero(distances <= self.radius)
+        if inside.size == 0:
+            return self.codebook.empty
+        if self.extractor == "f1":
+            chosen = inside[np.argmin(distances[inside])]
+        else:
+            responses = np.array([keypoints[i].response for i in inside])
+            chosen = inside[np.argmax(responses)]
+        return int(self.codebook.predict(descriptors[chosen])[0])

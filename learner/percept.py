@@ -1,0 +1,45 @@
+"""What one decision sees: an image and the recent history, read lazily.
+
+A :class:`Percept` answers the tests of the tree (``test.read(percept)``) and
+memoises every word it reads, so that traversal and memory gathering at the
+same decision never look twice at the same FOA.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learner.foa import FoaExtractor
+from learner.history import History
+
+
+class Percept:
+    """One image plus the history at the moment of a decision."""
+
+    def __init__(self, image: np.ndarray, extractor: FoaExtractor, history: History):
+        self.image = image
+        self.extractor = extractor
+        self.history = history
+        self._words: dict[tuple[int, int], int] = {}
+        self._key: bytes | None = None
+        self._bag: frozenset[int] | None = None
+
+    @property
+    def key(self) -> bytes | None:
+        if self._key is None and self.extractor.cache_size:
+            self._key = self.extractor.image_key(self.image)
+        return self._key
+
+    def word(self, x: int, y: int) -> int:
+        """The codeword at the FOA centred at ``(x, y)``."""
+        word = self._words.get((x, y))
+        if word is None:
+            word = self.extractor.word(self.image, x, y, self.key)
+            self._words[(x, y)] = word
+        return word
+
+    def bag_of_words(self) -> frozenset[int]:
+        """Every codeword anywhere in the image (RLVC's full-image pass; Saccade-Tree never calls it)."""
+        if self._bag is None:
+            self._bag = self.extractor.bag_of_words(self.image, self.key)
+        return self._bag

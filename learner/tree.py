@@ -1,0 +1,329 @@
+"""The Saccade-Tree (paper section II.B, SPEC.md 2).
+
+An internal node holds one test and a child per value observed at it:
+
+- :class:`SaccadeTest`: look at the FOA centred at ``(x, y)``; the value is the
+  word there, ``0..|T|`` with ``|T|`` meaning EMPTY;
+- :class:`HistoryTest` (section III.B): the action taken ``lag`` steps ago, or
+  the state reached ``lag`` steps ago, ``NULL`` before the episode start. A
+  state test's children are keyed by node ids: its value is "the child node
+  whose subtree held the state at that lag", found by walking up from the
+  recorded leaf, so the test keeps its meaning when those leaves are split;
+- :class:`PresenceTest` (the RLVC baseline): does word ``w`` occur anywhere in
+  the image (1) or not (0).
+
+Traversal from the root gives the leaf (the state) and the scanpath. A value
+never seen at a node during training goes to that node's most-visited child.
+Node ids are stable (a split keeps the leaf's id on the new internal node);
+leaves are numbered in level order for the SRI of eq. 9.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from learner.history import NULL
+
+
+@dataclass(frozen=True)
+class SaccadeTest:
+    """Saccade to the FOA centred at pixel ``(x, y)`` and read its word."""
+
+    x: int
+    y: int
+
+    kind = "saccade"
+
+    def read(self, percept) -> int:
+        return percept.word(self.x, self.y)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "x": self.x, "y": self.y}
+
+
+@dataclass(frozen=True)
+class HistoryTest:
+    """The action (``of="action"``) or state (``of="state"``) ``lag`` steps ago (eq. 7)."""
+
+    lag: int
+    of: str
+
+    kind = "history"
+
+    def __post_init__(self):
+        if self.of not in ("action", "state"):
+            raise ValueError(f"a history test reads 'action' or 'state', got {self.of!r}")
+        if self.lag < 1:
+            raise ValueError(f"history lag must be >= 1, got {self.lag!r}")
+
+    def read(self, percept) -> int:
+        history = percept.history
+        return history.action(self.lag) if self.of == "action" else history.state(self.lag)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "lag": self.lag, "of": self.of}
+
+
+@dataclass(frozen=True)
+class PresenceTest:
+    """RLVC's test: does codeword ``word`` occur anywhere in the image."""
+
+    word: int
+
+    kind = "presence"
+
+    def read(self, percept) -> int:
+        return int(self.word in percept.bag_of_words())
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "word": self.word}
+
+
+def test_from_dict(data: dict):
+    """Inverse of ``test.to_dict()``."""
+    kind = data.get("kind")
+    if kind == "saccade":
+        return SaccadeTest(int(data["x"]), int(data["y"]))
+    if kind == "history":
+        return HistoryTest(int(data["lag"]), str(data["of"]))
+    if kind == "presence":
+        return PresenceTest(int(data["word"]))
+    raise ValueError(f"unknown test kind {kind!r} in {data!r}")
+
+
+def is_state_test(test) -> bool:
+    return isinstance(test, HistoryTest) and test.of == "state"
+
+
+@dataclass
+class Node:
+    """A node of the tree; a leaf while ``test`` is None."""
+
+    id: int
+    parent: int | None
+    depth: int
+    test: object | None = None
+    children: dict[int, int] = field(default_factory=dict)  # value -> child id
+    visits: dict[int, int] = field(default_factory=dict)  # value -> traversals into that child
+    candidates: tuple = ()  # a leaf's candidate tests (q saccades + 2n history tests)
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.test is None
+
+
+@dataclass(frozen=True)
+class Traversal:
+    """Where one traversal went: the leaf, the FOAs visited in order and the words read there."""
+
+    leaf: int
+    scanpath: tuple[tuple[int, int], ...]
+    words: tuple[int, ...]
+    nodes: tuple[int, ...]  # every node from the root to the leaf
+
+
+class SaccadeTree:
+    """The tree of tests whose leaves are the agent's states."""
+
+    def __init__(self):
+        self.nodes: dict[int, Node] = {0: Node(id=0, parent=None, depth=0)}
+        self.root = 0
+        self._next_id = 1
+
+    # -- structure -----------------------------------------------------------------
+    def leaves(self) -> list[int]:
+        """Leaf ids in level order (breadth first, children in order of their values)."""
+        return [n for n in self.level_order() if self.nodes[n].is_leaf]
+
+    def level_order(self) -> list[int]:
+        order, queue = [], deque([self.root])
+        while queue:
+            node = self.nodes[queue.popleft()]
+            order.append(node.id)
+            queue.extend(node.children[v] for v in sorted(node.children))
+        return order
+
+    def leaf_numbers(self) -> dict[int, int]:
+        """Leaf id -> its number 1..|S| in level order (the ``v`` of eq. 9)."""
+        return {leaf: number for number, leaf in enumerate(self.leaves(), start=1)}
+
+    @property
+    def n_leaves(self) -> int:
+        return sum(1 for node in self.nodes.values() if node.is_leaf)
+
+    def average_depth(self) -> float:
+        """Mean depth of the leaves (SPEC.md 5)."""
+        depths = [node.depth for node in self.nodes.values() if node.is_leaf]
+        return sum(depths) / len(depths)
+
+    def path(self, node_id: int) -> list[int]:
+        """Node ids from the root down to ``node_id``."""
+        path = [node_id]
+        while self.nodes[path[-1]].parent is not None:
+            path.append(self.nodes[path[-1]].parent)
+        return path[::-1]
+
+    def path_tests(self, node_id: int) -> list:
+        """The tests on the path from the root to ``node_id`` (excluded)."""
+        return [self.nodes[n].test for n in self.path(node_id)[:-1]]
+
+    def subtree(self, node_id: int) -> list[int]:
+        """``node_id`` and all its descendants."""
+        found, stack = [], [node_id]
+        while stack:
+            node = self.nodes[stack.pop()]
+            found.append(node.id)
+            stack.extend(node.children.values())
+        return found
+
+    def is_ancestor_or_self(self, ancestor: int, node_id: int) -> bool:
+        while node_id is not None:
+            if node_id == ancestor:
+                return True
+            node = self.nodes.get(node_id)
+            node_id = None if node is None else node.parent
+        return False
+
+    # -- traversal -----------------------------------------------------------------
+    def child_for(self, node: Node, value: int) -> int:
+        """The child a value leads to (state tests by ancestry; unseen values to the most-visited child)."""
+        child = node.children.get(value)
+        if child is not None:
+            return child
+        if is_state_test(node.test) and value != NULL:
+            for key, candidate in node.children.items():
+                if key != NULL and self.is_ancestor_or_self(key, value):
+                    return candidate
+        # Unseen value: the most-visited child (first in insertion order on ties).
+        best = max(node.children, key=lambda v: node.visits.get(v, 0))
+        return node.children[best]
+
+    def route_value(self, node: Node, value: int) -> int:
+        """The child key a raw value is counted under (ancestry applied for state tests)."""
+        if value in node.children or not is_state_test(node.test) or value == NULL:
+            return value
+        for key in node.children:
+            if key != NULL and self.is_ancestor_or_self(key, value):
+                return key
+        return value
+
+    def traverse(self, percept, count: bool = False) -> Traversal:
+        """Run the tests from the root on ``percept`` down to a leaf.
+
+        With ``count`` the visits of each edge taken are counted (learning only),
+        which is what the unseen-value rule uses.
+        """
+        node = self.nodes[self.root]
+        scanpath, words, visited = [], [], [node.id]
+        while not node.is_leaf:
+            value = node.test.read(percept)
+            if isinstance(node.test, SaccadeTest):
+                scanpath.append((node.test.x, node.test.y))
+                words.append(value)
+            child = self.child_for(node, value)
+            if count:
+                key = next(k for k, c in node.children.items() if c == child)
+                node.visits[key] = node.visits.get(key, 0) + 1
+            node = self.nodes[child]
+            visited.append(node.id)
+        return Traversal(node.id, tuple(scanpath), tuple(words), tuple(visited))
+
+    # -- growth and pruning --------------------------------------------------------
+    def split(self, leaf_id: int, test, value_counts: dict[int, int]) -> list[int]:
+        """Turn a leaf into an internal node testing ``test``, one child per observed value.
+
+        ``value_counts`` are the memory items seen with each value; they seed the
+        visit counts of the new edges. Returns the new leaves' ids.
+        """
+        leaf = self.nodes[leaf_id]
+        if not leaf.is_leaf:
+            raise ValueError(f"node {leaf_id} is not a leaf")
+        if not value_counts:
+            raise ValueError("a split needs at least one observed value")
+        leaf.test, leaf.candidates = test, ()
+        children = []
+        for value in sorted(value_counts):
+            child = Node(id=self._next_id, parent=leaf_id, depth=leaf.depth + 1)
+            self._next_id += 1
+            self.nodes[child.id] = child
+            leaf.children[int(value)] = child.id
+            leaf.visits[int(value)] = int(value_counts[value])
+            children.append(child.id)
+        return children
+
+    def collapse(self, node_id: int) -> list[int]:
+        """Make an internal node a leaf again, deleting its subtree; returns the removed ids."""
+        node = self.nodes[node_id]
+        removed = []
+        for child in node.children.values():
+            removed += self._delete_subtree(child)
+        node.test, node.children, node.visits, node.candidates = None, {}, {}, ()
+        return removed
+
+    def remove_child(self, node_id: int, value: int) -> list[int]:
+        """Delete the edge ``value`` of an internal node with the subtree below it."""
+        node = self.nodes[node_id]
+        node.visits.pop(value, None)
+        return self._delete_subtree(node.children.pop(value))
+
+    def _delete_subtree(self, node_id: int) -> list[int]:
+        removed = self.subtree(node_id)
+        for n in removed:
+            del self.nodes[n]
+        return removed
+
+    def referenced_by_state_tests(self) -> set[int]:
+        """Node ids that some state-history test uses as a child key."""
+        return {
+            key
+            for node in self.nodes.values()
+            if is_state_test(node.test)
+            for key in node.children
+            if key != NULL
+        }
+
+    # -- persistence ---------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-ready form of the whole tree; ``from_dict`` restores it exactly."""
+        return {
+            "root": self.root,
+            "next_id": self._next_id,
+            "nodes": [
+                {
+                    "id": node.id,
+                    "parent": node.parent,
+                    "depth": node.depth,
+                    "test": None if node.test is None else node.test.to_dict(),
+                    "children": [[v, c] for v, c in node.children.items()],
+                    "visits": [[v, n] for v, n in node.visits.items()],
+                    "candidates": [t.to_dict() for t in node.candidates],
+                }
+                for node in (self.nodes[n] for n in sorted(self.nodes))
+            ],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SaccadeTree:
+        tree = cls()
+        tree.nodes = {}
+        for item in data["nodes"]:
+            node = Node(
+                id=int(item["id"]),
+                parent=item["parent"],
+                depth=int(item["depth"]),
+                test=None if item["test"] is None else test_from_dict(item["test"]),
+                children={int(v): int(c) for v, c in item["children"]},
+                visits={int(v): int(n) for v, n in item["visits"]},
+                candidates=tuple(test_from_dict(t) for t in item["candidates"]),
+            )
+            tree.nodes[node.id] = node
+        tree.root = int(data["root"])
+        tree._next_id = int(data["next_id"])
+        if tree.root not in tree.nodes:
+            raise ValueError(f"the tree's root {tree.root} is not among its nodes")
+        for node in tree.nodes.values():
+            missing = [c for c in node.children.values() if c not in tree.nodes]
+            if missing:
+                raise ValueError(f"node {node.id} has children {missing} that are not in the tree")
+        return tree

@@ -1,0 +1,121 @@
+"""What a run log holds: topics, frames and the JSON schemas of the JSON channels.
+
+One place names every channel, so that the recorder, the reader, the replay
+script and the shipped Foxglove layout (``assets/foxglove_layout.json``) agree;
+``docs/foxglove.md`` explains each one.
+
+Foxglove-typed channels (protobuf, from ``foxglove-sdk``):
+
+- :data:`IMAGE_TOPIC` ``foxglove.CompressedImage``: the image each decision was made on (JPEG).
+- :data:`FOA_TOPIC` ``foxglove.ImageAnnotations``: the scanpath over that image (SPEC.md 2).
+- :data:`TF_TOPIC` ``foxglove.FrameTransform``: the robot's pose, ``world`` -> ``epuck``.
+- :data:`ARENA_TOPIC` ``foxglove.SceneUpdate``: the arena's walls and boxes, and the robot body.
+
+JSON channels, each with a JSON schema of ``"type": "object"`` (the SDK rejects
+any other top-level type): :data:`STEP_TOPIC`, :data:`EPISODE_TOPIC`,
+:data:`TREE_TOPIC`, :data:`PHASE_TOPIC`, :data:`IR_TOPIC`.
+"""
+
+from __future__ import annotations
+
+IMAGE_TOPIC = "/camera/image"
+FOA_TOPIC = "/camera/foa"
+TF_TOPIC = "/tf"
+ARENA_TOPIC = "/arena"
+IR_TOPIC = "/epuck/ir"
+STEP_TOPIC = "/agent/step"
+EPISODE_TOPIC = "/agent/episode"
+TREE_TOPIC = "/learner/tree"
+PHASE_TOPIC = "/metrics/phase"
+
+WORLD_FRAME = "world"
+ROBOT_FRAME = "epuck"
+CAMERA_FRAME = "camera"
+
+#: Name of the MCAP metadata record holding the run's configuration.
+CONFIG_METADATA = "config"
+#: Name of the MCAP metadata record describing the recording itself (log_every, n_codewords, actions).
+RECORDING_METADATA = "recording"
+
+#: Foxglove image annotations put the origin at the top-left *corner* of the
+#: top-left pixel, so the centre of pixel ``(x, y)`` is ``(x + 0.5, y + 0.5)``.
+#: FOA centres are pixel indices (SPEC.md 1), hence this offset on
+#: ``/camera/foa`` positions.
+PIXEL_CENTRE_OFFSET = 0.5
+
+#: Text shown on ``/camera/foa`` for the word ``n_codewords`` (no keypoint in the FOA, SPEC.md 1).
+EMPTY_LABEL = "EMPTY"
+
+_INTEGER = {"type": "integer"}
+_NUMBER = {"type": "number"}
+_NULLABLE_NUMBER = {"type": ["number", "null"]}
+_BOOLEAN = {"type": "boolean"}
+_STRING = {"type": "string"}
+
+
+def _object_schema(title: str, properties: dict, description: str) -> dict:
+    return {
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+    }
+
+
+#: JSON schema of each JSON channel, by topic.
+JSON_SCHEMAS: dict[str, dict] = {
+    STEP_TOPIC: _object_schema(
+        "saccade_tree.AgentStep",
+        {
+            "episode": _INTEGER,
+            "step": _INTEGER,
+            "phase": _INTEGER,
+            "phase_kind": _STRING,
+            "state": _INTEGER,
+            "action": _INTEGER,
+            "action_name": _STRING,
+            "reward": _NUMBER,
+            "td_error": _NULLABLE_NUMBER,
+            "terminated": _BOOLEAN,
+            "truncated": _BOOLEAN,
+            "cell": {"description": "gridworld cell from the environment's info, when it has one"},
+        },
+        "One decision (learner.events.StepEvent); td_error is null where not computed.",
+    ),
+    EPISODE_TOPIC: _object_schema(
+        "saccade_tree.AgentEpisode",
+        {
+            "episode": _INTEGER,
+            "phase": _INTEGER,
+            "phase_kind": _STRING,
+            "steps": _INTEGER,
+            "return": _NUMBER,
+            "success": _BOOLEAN,
+        },
+        "The end of an episode (learner.events.EpisodeEvent).",
+    ),
+    TREE_TOPIC: {
+        "title": "saccade_tree.Tree",
+        "description": "The tree's JSON form (SaccadeTree.to_dict()) after a refinement or pruning.",
+        "type": "object",
+    },
+    PHASE_TOPIC: _object_schema(
+        "saccade_tree.PhaseMetrics",
+        {
+            "phase": _INTEGER,
+            "phase_kind": _STRING,
+            "n_states": _INTEGER,
+            "avg_depth": _NUMBER,
+            "mean_return": _NULLABLE_NUMBER,
+            "success_rate": _NULLABLE_NUMBER,
+            "n_aliased": _INTEGER,
+            "n_splits": _INTEGER,
+        },
+        "The end of a phase with the measures of SPEC.md 5 (learner.events.PhaseEvent).",
+    ),
+    IR_TOPIC: _object_schema(
+        "saccade_tree.InfraredProximity",
+        {"values": {"type": "array", "items": _NUMBER}},
+        "The e-puck's IR proximity readings ps0..ps7 from the environment's info['ir'].",
+    ),
+}

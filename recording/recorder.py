@@ -1,0 +1,595 @@
+"""Record a run as an MCAP log that replays in Foxglove.
+
+:class:`McapRecorder` is a :class:`learner.events.Callback`: hand it to the
+learner and every decision, episode, tree refinement and phase goes to one
+``.mcap`` file, written with ``foxglove-sdk`` (no live server needed). The
+topics are listed in :mod:`recording.channels` and explained in
+``docs/foxglove.md``; ``assets/foxglove_layout.json`` shows them.
+
+Time is the learner's simulated clock: every message of a step is stamped with
+``StepEvent.time_ns`` (both the MCAP ``log_time`` and the message's own
+``timestamp``), so Foxglove lines the image, its scanpath, the pose and the
+step's numbers up exactly.
+
+Cost: JPEG encoding is most of a step's logging cost, so images are encoded
+and logged by one background thread (OpenCV releases the GIL while encoding)
+while the learner goes on; everything else is logged at once. Chunks are LZ4-
+compressed: the images are JPEG already, and zstd would spend more time to
+gain little. ``benchmarks/recording_overhead.py`` measures the cost.
+
+Robustness: the writer is flushed (the open chunk finished and written to the
+file) at every episode end and phase end, so a run killed even with SIGKILL
+leaves a file from which every flushed episode reads back (its pending images
+are written before the flush); only the episode in progress may be lost. Such a file has no footer: :func:`recording.read_run`
+reads it anyway, and ``pymcap-cli recover RUN.mcap FIXED.mcap`` rewrites it as a
+complete file. Use the recorder as a context manager (or call :meth:`close`
+in ``finally``) so that a normal exit or an exception writes the footer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import queue
+import threading
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import foxglove
+import numpy as np
+from foxglove.channels import (
+    CompressedImageChannel,
+    FrameTransformChannel,
+    ImageAnnotationsChannel,
+    SceneUpdateChannel,
+)
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import (
+    CircleAnnotation,
+    Color,
+    CompressedImage,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    ImageAnnotations,
+    Point2,
+    PointsAnnotation,
+    PointsAnnotationType,
+    Pose,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    TextAnnotation,
+    Timestamp,
+    Vector3,
+)
+
+from learner.events import Callback, EpisodeEvent, PhaseEvent, StepEvent
+from recording.channels import (
+    ARENA_TOPIC,
+    CAMERA_FRAME,
+    CONFIG_METADATA,
+    EMPTY_LABEL,
+    EPISODE_TOPIC,
+    FOA_TOPIC,
+    IMAGE_TOPIC,
+    IR_TOPIC,
+    JSON_SCHEMAS,
+    PHASE_TOPIC,
+    PIXEL_CENTRE_OFFSET,
+    RECORDING_METADATA,
+    ROBOT_FRAME,
+    STEP_TOPIC,
+    TF_TOPIC,
+    TREE_TOPIC,
+    WORLD_FRAME,
+)
+
+#: e-puck body (NOTES.md, GCtronic data): a cylinder of radius 0.037 m and height 0.045 m.
+EPUCK_RADIUS = 0.037
+EPUCK_HEIGHT = 0.045
+
+ARENA_SHAPES = ("box", "plane")
+_ARENA_KEYS = ("name", "shape", "position", "size", "yaw", "rgba")
+#: A plane is drawn as a box this thin (m) so that it is visible from both sides.
+_PLANE_THICKNESS = 0.001
+
+#: Images queued for the encoder thread at most.
+_PENDING_IMAGES = 16
+
+_FOA_COLOR = Color(r=1.0, g=0.85, b=0.0, a=1.0)
+_SCANPATH_COLOR = Color(r=0.0, g=0.9, b=1.0, a=1.0)
+_TEXT_COLOR = Color(r=1.0, g=1.0, b=1.0, a=1.0)
+_TEXT_BACKGROUND = Color(r=0.0, g=0.0, b=0.0, a=0.6)
+_ROBOT_COLOR = Color(r=0.85, g=0.85, b=0.85, a=1.0)
+
+
+class McapRecorder(Callback):
+    """Writes a run to an MCAP file for Foxglove (see :mod:`recording.channels` for the topics).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.mcap`` file to create; parent folders are created. It must not
+        exist unless ``allow_overwrite``.
+    config : dict or dataclass, optional
+        The run's configuration, written once as the MCAP metadata record
+        ``"config"``: string values as they are, every other value as JSON.
+    log_every : int, default 1
+        Record the decisions (image, FOA, pose, IR, step numbers) of every
+        ``log_every``-th episode: those with ``episode % log_every == 0``.
+        ``0`` records no decision at all (metrics only). Episode ends, tree
+        snapshots and phase metrics are always recorded.
+    arena : list of dict, optional
+        Static scene for the 3D panel, each
+        ``{"name", "shape": "box" | "plane", "position": [x, y, z],
+        "size": [sx, sy, sz] (full extents, m), "yaw": rad, "rgba": [r, g, b, a]}``
+        in the ``world`` frame. Logged on ``/arena`` at the first recorded
+        step of every recorded episode, so that it is there after any seek.
+    action_names : sequence of str, optional
+        Names of the actions by index, stored in the ``"recording"`` metadata
+        record and used on ``/agent/step`` when a step event has no name.
+    n_codewords : int, optional
+        ``|T|``, to show the word ``n_codewords`` as ``EMPTY`` on ``/camera/foa``
+        (SPEC.md 1). Defaults to ``config["n_codewords"]`` when present;
+        without either, words are shown as their numbers only.
+    jpeg_quality : int, default 80
+        JPEG quality (1-100) of ``/camera/image``.
+    allow_overwrite : bool, default False
+        Replace an existing file at ``path``.
+
+    Notes
+    -----
+    One ``foxglove.Context`` per recorder keeps its channels apart from any
+    other recorder or live server in the process. Images are encoded by a
+    background thread, so ``/camera/image`` messages may sit later in the
+    file than the other messages of their step; their ``log_time`` is the
+    step's all the same, and readers order by it. An error in that thread is
+    raised by the next call of the recorder. Numpy values are cast to
+    Python types and NaN/inf become JSON ``null``. Tuples in a tree become
+    JSON arrays, so the tree read back equals ``json.loads(json.dumps(tree))``.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        config: Mapping[str, Any] | Any | None = None,
+        log_every: int = 1,
+        arena: list[dict] | None = None,
+        action_names: Sequence[str] | None = None,
+        *,
+        n_codewords: int | None = None,
+        jpeg_quality: int = 80,
+        allow_overwrite: bool = False,
+    ) -> None:
+        if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer) or log_every < 0:
+            raise ValueError(
+                f"log_every must be an int >= 0 (0 records metrics only), got {log_every!r}"
+            )
+        if not isinstance(jpeg_quality, int | np.integer) or not 1 <= jpeg_quality <= 100:
+            raise ValueError(f"jpeg_quality must be an int in 1..100, got {jpeg_quality!r}")
+        config = _config_dict(config)
+        if n_codewords is None and config.get("n_codewords") is not None:
+            n_codewords = config["n_codewords"]
+        if n_codewords is not None and (
+            isinstance(n_codewords, bool) or not isinstance(n_codewords, int | np.integer)
+            or n_codewords < 1
+        ):
+            raise ValueError(f"n_codewords must be a positive int or None, got {n_codewords!r}")
+
+        self.path = Path(path)
+        self.log_every = int(log_every)
+        self.n_codewords = None if n_codewords is None else int(n_codewords)
+        self.action_names = None if action_names is None else tuple(str(a) for a in action_names)
+        self.arena = [_validated_arena_entity(entity, i) for i, entity in enumerate(arena or [])]
+        self._encode_params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+        self._scene_episode: int | None = None
+        self._closed = False
+        # Images waiting for the encoder thread; bounded so that a slow encoder slows the learner
+        # down instead of filling the memory.
+        self._pending: queue.Queue = queue.Queue(maxsize=_PENDING_IMAGES)
+        self._encoder_error: BaseException | None = None
+        self._encoder: threading.Thread | None = None
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._context = foxglove.Context()
+        self._writer = foxglove.open_mcap(
+            self.path,
+            allow_overwrite=allow_overwrite,
+            context=self._context,
+            writer_options=MCAPWriteOptions(compression=MCAPCompression.Lz4),
+        )
+        try:
+            context = self._context
+            self._image = CompressedImageChannel(IMAGE_TOPIC, context=context)
+            self._foa = ImageAnnotationsChannel(FOA_TOPIC, context=context)
+            self._tf = FrameTransformChannel(TF_TOPIC, context=context)
+            self._scene = SceneUpdateChannel(ARENA_TOPIC, context=context)
+            self._json = {
+                topic: foxglove.Channel(topic, schema=schema, context=context)
+                for topic, schema in JSON_SCHEMAS.items()
+            }
+            self._writer.write_metadata(
+                CONFIG_METADATA,
+                {str(key): _metadata_value(value) for key, value in config.items()},
+            )
+            self._writer.write_metadata(
+                RECORDING_METADATA,
+                {
+                    "log_every": str(self.log_every),
+                    "n_codewords": json.dumps(self.n_codewords),
+                    "action_names": json.dumps(self.action_names),
+                },
+            )
+            self._encoder = threading.Thread(
+                target=self._encode_images, name=f"jpeg encoder of {self.path.name}", daemon=True
+            )
+            self._encoder.start()
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------ lifecycle
+
+    def __enter__(self) -> McapRecorder:
+        return self
+
+    def __exit__(self, exc_type, exc_value, traceback) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
+        return self._closed
+
+    def close(self) -> None:
+        """Log the pending images, write the summary and footer and close the file.
+
+        Calling it again does nothing. Raises the encoder thread's error, if
+        any, once the file is closed.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._encoder is not None:
+                self._pending.put(None)
+                self._encoder.join()
+        finally:
+            self._writer.close()
+        self._raise_encoder_error()
+
+    def flush(self) -> None:
+        """Log the pending images, finish the open chunk and write it to the file.
+
+        Done at every episode and phase end.
+        """
+        self._check_open()
+        self._pending.join()
+        self._raise_encoder_error()
+        self._writer.flush()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(
+                f"the recorder of {str(self.path)!r} is closed; create a new McapRecorder to record more"
+            )
+        self._raise_encoder_error()
+
+    def _raise_encoder_error(self) -> None:
+        error, self._encoder_error = self._encoder_error, None
+        if error is not None:
+            raise RuntimeError(f"recording images to {str(self.path)!r} failed: {error}") from error
+
+    def _encode_images(self) -> None:
+        """The encoder thread: JPEG-encode and log queued images until a None arrives."""
+        while True:
+            item = self._pending.get()
+            try:
+                if item is None:
+                    return
+                if self._encoder_error is None:
+                    time_ns, stamp, image = item
+                    self._image.log(
+                        CompressedImage(
+                            timestamp=stamp, frame_id=CAMERA_FRAME, data=self._jpeg(image),
+                            format="jpeg",
+                        ),
+                        log_time=time_ns,
+                    )
+            except BaseException as error:  # handed to the learner's thread
+                self._encoder_error = error
+            finally:
+                self._pending.task_done()
+
+    # ------------------------------------------------------------ callbacks
+
+    def wants_full_episode(self, episode: int) -> bool:
+        """True for every ``log_every``-th episode (``episode % log_every == 0``); never when 0."""
+        return self.log_every > 0 and episode % self.log_every == 0
+
+    def on_step(self, event: StepEvent) -> None:
+        """Log the image, its scanpath, the pose, the IR readings and the step's numbers."""
+        self._check_open()
+        if not self.wants_full_episode(event.episode):
+            return
+        time_ns = int(event.time_ns)
+        stamp = _timestamp(time_ns)
+        pose = event.info.get("pose")
+        if event.episode != self._scene_episode:
+            self._scene_episode = event.episode
+            self._log_scene(time_ns, stamp, with_robot=pose is not None)
+
+        self._pending.put((time_ns, stamp, _checked_image(event.image)))
+        self._foa.log(self._annotations(event, stamp), log_time=time_ns)
+        if pose is not None:
+            self._tf.log(_robot_transform(pose, stamp), log_time=time_ns)
+        ir = event.info.get("ir")
+        if ir is not None:
+            self._log_json(IR_TOPIC, {"values": [float(v) for v in np.ravel(ir)]}, time_ns)
+
+        action_name = event.action_name
+        if not action_name and self.action_names is not None:
+            action_name = self.action_names[int(event.action)]
+        step = {
+            "episode": event.episode,
+            "step": event.step,
+            "phase": event.phase,
+            "phase_kind": event.phase_kind,
+            "state": event.state,
+            "action": event.action,
+            "action_name": action_name,
+            "reward": event.reward,
+            "td_error": event.td_error,
+            "terminated": event.terminated,
+            "truncated": event.truncated,
+        }
+        if "cell" in event.info:
+            step["cell"] = event.info["cell"]
+        self._log_json(STEP_TOPIC, step, time_ns)
+
+    def on_episode_end(self, event: EpisodeEvent) -> None:
+        """Log the episode's length, return and success, then flush."""
+        self._check_open()
+        self._log_json(
+            EPISODE_TOPIC,
+            {
+                "episode": event.episode,
+                "phase": event.phase,
+                "phase_kind": event.phase_kind,
+                "steps": event.steps,
+                "return": event.episode_return,
+                "success": event.success,
+            },
+            int(event.time_ns),
+        )
+        self.flush()
+
+    def on_tree_change(self, time_ns: int, tree: dict) -> None:
+        """Log the tree's JSON form as the message itself (not wrapped)."""
+        self._check_open()
+        if not isinstance(tree, Mapping):
+            raise TypeError(f"tree must be the dict of SaccadeTree.to_dict(), got {type(tree).__name__}")
+        self._log_json(TREE_TOPIC, tree, int(time_ns))
+
+    def on_phase_end(self, event: PhaseEvent) -> None:
+        """Log the phase's measures (SPEC.md 5), then flush."""
+        self._check_open()
+        self._log_json(
+            PHASE_TOPIC,
+            {
+                "phase": event.phase,
+                "phase_kind": event.phase_kind,
+                "n_states": event.n_states,
+                "avg_depth": event.avg_depth,
+                "mean_return": event.mean_return,
+                "success_rate": event.success_rate,
+                "n_aliased": event.n_aliased,
+                "n_splits": event.n_splits,
+            },
+            int(event.time_ns),
+        )
+        self.flush()
+
+    # ------------------------------------------------------------ messages
+
+    def _log_json(self, topic: str, message: Mapping[str, Any], time_ns: int) -> None:
+        data = json.dumps(_json_safe(message), allow_nan=False, separators=(",", ":"))
+        self._json[topic].log(data.encode("utf-8"), log_time=time_ns)
+
+    def _jpeg(self, image: np.ndarray) -> bytes:
+        if image.ndim == 3:
+            image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)  # cv2 encodes BGR
+        ok, buffer = cv2.imencode(".jpg", image, self._encode_params)
+        if not ok:
+            raise RuntimeError(f"OpenCV could not JPEG-encode an image of shape {image.shape}")
+        return buffer.tobytes()
+
+    def _word_label(self, word: int) -> str:
+        if self.n_codewords is not None and word == self.n_codewords:
+            return EMPTY_LABEL
+        return str(word)
+
+    def _annotations(self, event: StepEvent, stamp: Timestamp) -> ImageAnnotations:
+        """Circles of diameter 2r at the FOAs, the scanpath as a line strip, the words as text."""
+        if len(event.words) != len(event.scanpath):
+            raise ValueError(
+                f"a step needs one word per FOA, got {len(event.words)} words for "
+                f"{len(event.scanpath)} FOAs at episode {event.episode} step {event.step}"
+            )
+        radius = float(event.radius)
+        # Foxglove messages expose no getters: keep the coordinates as floats too.
+        xy = [
+            (float(x) + PIXEL_CENTRE_OFFSET, float(y) + PIXEL_CENTRE_OFFSET)
+            for x, y in event.scanpath
+        ]
+        centres = [Point2(x=x, y=y) for x, y in xy]
+        circles = [
+            CircleAnnotation(
+                timestamp=stamp, position=centre, diameter=2.0 * radius, thickness=2.0,
+                outline_color=_FOA_COLOR,
+            )
+            for centre in centres
+        ]
+        # Always sent, even for a single FOA, so the overlay never keeps a stale path.
+        scanpath = PointsAnnotation(
+            timestamp=stamp, type=PointsAnnotationType.LineStrip, points=centres,
+            outline_color=_SCANPATH_COLOR, thickness=1.5,
+        )
+        texts = [
+            TextAnnotation(
+                timestamp=stamp,
+                position=Point2(x=x + radius, y=y - radius),
+                text=self._word_label(int(word)),
+                font_size=12.0,
+                text_color=_TEXT_COLOR,
+                background_color=_TEXT_BACKGROUND,
+            )
+            for (x, y), word in zip(xy, event.words, strict=True)
+        ]
+        return ImageAnnotations(timestamp=stamp, circles=circles, points=[scanpath], texts=texts)
+
+    def _log_scene(self, time_ns: int, stamp: Timestamp, with_robot: bool) -> None:
+        entities = [_arena_entity(entity, stamp) for entity in self.arena]
+        if with_robot:
+            entities.append(
+                SceneEntity(
+                    timestamp=stamp,
+                    frame_id=ROBOT_FRAME,
+                    id="epuck",
+                    frame_locked=True,  # moves with the epuck frame of /tf
+                    cylinders=[
+                        CylinderPrimitive(
+                            pose=Pose(
+                                position=Vector3(x=0.0, y=0.0, z=EPUCK_HEIGHT / 2),
+                                orientation=_yaw_quaternion(0.0),
+                            ),
+                            size=Vector3(x=2 * EPUCK_RADIUS, y=2 * EPUCK_RADIUS, z=EPUCK_HEIGHT),
+                            bottom_scale=1.0,
+                            top_scale=1.0,
+                            color=_ROBOT_COLOR,
+                        )
+                    ],
+                )
+            )
+        if entities:
+            self._scene.log(SceneUpdate(entities=entities), log_time=time_ns)
+
+
+# ---------------------------------------------------------------- helpers
+
+
+def _checked_image(image: Any) -> np.ndarray:
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        raise ValueError(
+            f"step images must be uint8 H x W x 3 (RGB) or H x W, got {image.dtype} {image.shape}"
+        )
+    return image
+
+
+def _timestamp(time_ns: int) -> Timestamp:
+    seconds, nanoseconds = divmod(int(time_ns), 1_000_000_000)
+    return Timestamp(seconds, nanoseconds)
+
+
+def _yaw_quaternion(yaw: float) -> Quaternion:
+    # A rotation about z; w is passed explicitly (Quaternion defaults to w = 0, NOTES.md).
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+
+
+def _robot_transform(pose: Any, stamp: Timestamp) -> FrameTransform:
+    x, y, yaw = (float(v) for v in np.ravel(pose)[:3])
+    return FrameTransform(
+        timestamp=stamp,
+        parent_frame_id=WORLD_FRAME,
+        child_frame_id=ROBOT_FRAME,
+        translation=Vector3(x=x, y=y, z=0.0),
+        rotation=_yaw_quaternion(yaw),
+    )
+
+
+def _validated_arena_entity(entity: Any, index: int) -> dict:
+    if not isinstance(entity, Mapping):
+        raise ValueError(f"arena[{index}] must be a dict with keys {_ARENA_KEYS}, got {entity!r}")
+    missing = [key for key in _ARENA_KEYS if key not in entity]
+    if missing:
+        raise ValueError(f"arena[{index}] is missing {missing}; each entity needs {_ARENA_KEYS}")
+    if entity["shape"] not in ARENA_SHAPES:
+        raise ValueError(
+            f"arena[{index}]['shape'] must be one of {ARENA_SHAPES}, got {entity['shape']!r}"
+        )
+    for key, length in (("position", 3), ("size", 3), ("rgba", 4)):
+        if len(entity[key]) != length:
+            raise ValueError(
+                f"arena[{index}][{key!r}] needs {length} numbers, got {entity[key]!r}"
+            )
+    size = [float(v) for v in entity["size"]]
+    if any(v < 0 for v in size):
+        raise ValueError(f"arena[{index}]['size'] must be full extents >= 0 (m), got {size!r}")
+    if entity["shape"] == "plane":
+        size[2] = max(size[2], _PLANE_THICKNESS)
+    return {
+        "name": str(entity["name"]),
+        "position": [float(v) for v in entity["position"]],
+        "size": size,
+        "yaw": float(entity["yaw"]),
+        "rgba": [float(v) for v in entity["rgba"]],
+    }
+
+
+def _arena_entity(entity: dict, stamp: Timestamp) -> SceneEntity:
+    x, y, z = entity["position"]
+    size_x, size_y, size_z = entity["size"]
+    r, g, b, a = entity["rgba"]
+    return SceneEntity(
+        timestamp=stamp,
+        frame_id=WORLD_FRAME,
+        id=entity["name"],
+        cubes=[
+            CubePrimitive(
+                pose=Pose(position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(entity["yaw"])),
+                size=Vector3(x=size_x, y=size_y, z=size_z),
+                color=Color(r=r, g=g, b=b, a=a),
+            )
+        ],
+    )
+
+
+def _config_dict(config: Any) -> dict:
+    if config is None:
+        return {}
+    if dataclasses.is_dataclass(config) and not isinstance(config, type):
+        return dataclasses.asdict(config)
+    if isinstance(config, Mapping):
+        return dict(config)
+    raise TypeError(f"config must be a dict, a dataclass instance or None, got {type(config).__name__}")
+
+
+def _metadata_value(value: Any) -> str:
+    """MCAP metadata holds strings: strings as they are, anything else as JSON."""
+    if isinstance(value, str):
+        return value
+    return json.dumps(_json_safe(value), allow_nan=False)
+
+
+def _json_safe(value: Any) -> Any:
+    """Plain JSON values: numpy cast to Python, tuples and arrays to lists, NaN/inf to None."""
+    if isinstance(value, Mapping):
+        return {str(key): _json_safe(item) for key, item in value.items()}
+    if isinstance(value, str | bool | None):
+        return value
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, int):
+        return value
+    if isinstance(value, np.ndarray | list | tuple):
+        return [_json_safe(item) for item in value]
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot log a {type(value).__name__} as JSON: {value!r}")

@@ -1,0 +1,10 @@
+"""Gymnasium environments of saccade-tree and their image sources.
+
+Importing :mod:`sim` registers ``SaccadeTree/VisualGridworld-v0``,
+``SaccadeTree/ObjectRecognition-v0`` and ``SaccadeTree/EpuckServo-v0``.
+Knows nothing of the learner.
+"""
+
+from sim.registration import register_envs
+
+register_envs()

@@ -1,0 +1,265 @@
+"""The e-puck visual-servoing arena, composed with ``dm_control.mjcf``.
+
+Paper section III.E and Fig. 8: a square room whose walls and floor are "carpeted with
+natural scenes", an obstacle in the middle and a goal box in a corner, "the obstacle and
+the goal have different heights and then infrared sensors return different values"
+(SPEC.md section 4). Here:
+
+- interior 1.0 m x 1.0 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
+  each carrying one photo (``assets/textures/wall_*.png``), the floor another;
+- the obstacle, 0.16 m x 0.16 m x 0.12 m (tall), in the middle;
+- the goal, 0.15 m x 0.15 m x 0.04 m (low, lower than the robot's 0.048 m top), flush
+  in the +x/+y corner.
+
+Why the goal is the low box and the walls are 0.25 m: the robot's IR rays rise from
+z = 0.033 m (and 0.048 m for the second ring), so a box lower than ~0.035 m is
+invisible to every upward ray, and any object as tall as the walls looks like a wall.
+With a low goal, the top ring sees the obstacle and the walls (both end the episode
+with -1) and never the goal; the main ring sees all three. Walls lower than ~0.25 m
+would leave the upper part of most camera images empty sky (the camera, 0.028 m up
+with a 37 deg vertical field, sees 0.2 m up at 0.5 m).
+
+The robot, ``assets/epuck.xml``, is attached at a free-joint attachment frame, so its
+elements carry the ``epuck/`` scope (``epuck/ps0``, ``epuck/epuck_camera``). The arena
+holds the ``home`` keyframe, the simulation options (4 ms steps, ``implicitfast``,
+elliptic cones) and the render settings measured in NOTES.md (320x240 offscreen
+buffer, no shadows, no multisampling).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from sim.rendering import import_mujoco
+
+ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
+ROBOT_XML = ASSETS_DIR / "epuck.xml"
+TEXTURE_DIR = ASSETS_DIR / "textures"
+ROBOT_PREFIX = "epuck"
+"""Scope of the attached robot's names: ``epuck/ps0``, ``epuck/chassis``, ..."""
+
+ARENA_SIZE = 1.0
+"""Side of the square interior (m)."""
+WALL_HEIGHT = 0.25
+WALL_THICKNESS = 0.02
+OBSTACLE_SIZE = (0.16, 0.16, 0.12)
+"""Full extents (m) of the tall obstacle in the middle."""
+GOAL_SIZE = (0.15, 0.15, 0.04)
+"""Full extents (m) of the low goal box flush in the +x/+y corner."""
+GOAL_RGBA = (0.95, 0.78, 0.05, 1.0)
+OBSTACLE_RGBA = (0.12, 0.3, 0.85, 1.0)
+TIMESTEP = 0.004
+CAMERA_WIDTH = 320
+CAMERA_HEIGHT = 240
+ROBOT_CAMERA = f"{ROBOT_PREFIX}/epuck_camera"
+OVERHEAD_CAMERA = "overhead"
+HOME_POSE = (-0.3, -0.3, math.pi / 4)
+"""(x, y, yaw) of the ``home`` keyframe: a free corner, facing the obstacle."""
+
+
+@dataclass(frozen=True)
+class ArenaObject:
+    """A static part of the arena, in the terms :func:`arena_description` reports."""
+
+    name: str
+    shape: str
+    """``"box"`` or ``"plane"``."""
+    position: tuple[float, float, float]
+    """Centre (m)."""
+    size: tuple[float, float, float]
+    """Full extents (m); a plane's third extent is 0."""
+    yaw: float
+    """Rotation about +z (rad)."""
+    rgba: tuple[float, float, float, float]
+    texture: str | None
+    """PNG file under ``assets/textures/`` shown on the object, or None."""
+
+
+def _walls() -> tuple[ArenaObject, ...]:
+    # Every wall is the same box turned by its yaw so that its local -y face, where
+    # MuJoCo shows a 2-D texture upright and unmirrored, faces into the arena.
+    half = ARENA_SIZE / 2 + WALL_THICKNESS / 2
+    length = ARENA_SIZE + 2 * WALL_THICKNESS
+    size = (length, WALL_THICKNESS, WALL_HEIGHT)
+    placements = {
+        "north": ((0.0, half), 0.0),
+        "east": ((half, 0.0), -math.pi / 2),
+        "south": ((0.0, -half), math.pi),
+        "west": ((-half, 0.0), math.pi / 2),
+    }
+    return tuple(
+        ArenaObject(
+            name=f"wall_{side}",
+            shape="box",
+            position=(x, y, WALL_HEIGHT / 2),
+            size=size,
+            yaw=yaw,
+            rgba=(1.0, 1.0, 1.0, 1.0),
+            texture=f"wall_{side}.png",
+        )
+        for side, ((x, y), yaw) in placements.items()
+    )
+
+
+def arena_objects() -> tuple[ArenaObject, ...]:
+    """The floor, the four walls, the obstacle and the goal."""
+    floor_side = ARENA_SIZE + 2 * WALL_THICKNESS
+    floor = ArenaObject(
+        "floor",
+        "plane",
+        (0.0, 0.0, 0.0),
+        (floor_side, floor_side, 0.0),
+        0.0,
+        (1.0, 1.0, 1.0, 1.0),
+        "floor.png",
+    )
+    obstacle = ArenaObject(
+        "obstacle",
+        "box",
+        (0.0, 0.0, OBSTACLE_SIZE[2] / 2),
+        OBSTACLE_SIZE,
+        0.0,
+        OBSTACLE_RGBA,
+        None,
+    )
+    corner = ARENA_SIZE / 2
+    goal = ArenaObject(
+        "goal",
+        "box",
+        (corner - GOAL_SIZE[0] / 2, corner - GOAL_SIZE[1] / 2, GOAL_SIZE[2] / 2),
+        GOAL_SIZE,
+        0.0,
+        GOAL_RGBA,
+        None,
+    )
+    return (floor, *_walls(), obstacle, goal)
+
+
+def arena_description() -> list[dict]:
+    """Describe the static arena for drawing it elsewhere (e.g. Foxglove's 3D panel).
+
+    Returns
+    -------
+    list of dict
+        One dict per object with ``name``, ``shape`` (``"box"`` or ``"plane"``),
+        ``position`` ``[x, y, z]`` of the centre (m), ``size`` full extents
+        ``[sx, sy, sz]`` (m; 0 height for the floor plane), ``yaw`` (rad, about +z) and
+        ``rgba`` (textured objects report white). Plain Python floats, JSON-ready.
+    """
+    return [
+        {
+            "name": item.name,
+            "shape": item.shape,
+            "position": [float(value) for value in item.position],
+            "size": [float(value) for value in item.size],
+            "yaw": float(item.yaw),
+            "rgba": [float(value) for value in item.rgba],
+        }
+        for item in arena_objects()
+    ]
+
+
+def _yaw_quaternion(yaw: float) -> list[float]:
+    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def home_qpos() -> list[float]:
+    """``qpos`` of the ``home`` keyframe: robot free joint (7) then the two wheels."""
+    x, y, yaw = HOME_POSE
+    return [x, y, 0.0, *_yaw_quaternion(yaw), 0.0, 0.0]
+
+
+def build_arena():
+    """Compose the arena and the attached e-puck as a ``dm_control.mjcf`` model.
+
+    Returns
+    -------
+    dm_control.mjcf.RootElement
+        The arena; compile it with :func:`load_arena_model`.
+    """
+    import_mujoco()  # select the GL backend before dm_control imports mujoco
+    from dm_control import mjcf
+
+    arena = mjcf.RootElement(model="epuck_arena")
+    arena.option.timestep = TIMESTEP
+    arena.option.integrator = "implicitfast"
+    arena.option.cone = "elliptic"
+    offscreen = getattr(arena.visual, "global")  # "global" is a Python keyword
+    offscreen.offwidth = CAMERA_WIDTH
+    offscreen.offheight = CAMERA_HEIGHT
+    arena.visual.quality.shadowsize = 0
+    arena.visual.quality.offsamples = 0
+    # Near plane = znear * extent = 2 mm: the robot camera sits 1 mm ahead of the body
+    # and 28 mm above the floor, and must still see a wall a few millimetres away.
+    arena.statistic.extent = 1.0
+    arena.statistic.center = [0.0, 0.0, 0.1]
+    arena.visual.map.znear = 0.002
+    arena.visual.map.zfar = 5.0
+    arena.visual.headlight.ambient = [0.45, 0.45, 0.45]
+    arena.visual.headlight.diffuse = [0.35, 0.35, 0.35]
+    arena.visual.headlight.specular = [0.0, 0.0, 0.0]
+
+    arena.asset.add(
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        rgb1=[0.75, 0.85, 0.95],
+        rgb2=[0.35, 0.45, 0.6],
+        width=64,
+        height=64,
+    )
+    for item in arena_objects():
+        geom_options = {"name": item.name, "type": item.shape, "rgba": list(item.rgba)}
+        if item.texture is not None:
+            arena.asset.add(
+                "texture", name=item.name, type="2d", file=str(TEXTURE_DIR / item.texture)
+            )
+            arena.asset.add(
+                "material",
+                name=item.name,
+                texture=item.name,
+                texrepeat=[1, 1],
+                texuniform=False,
+                specular=0.0,
+                shininess=0.0,
+            )
+            geom_options["material"] = item.name
+        if item.shape == "plane":
+            geom_options["size"] = [item.size[0] / 2, item.size[1] / 2, 0.05]
+        else:
+            geom_options["size"] = [extent / 2 for extent in item.size]
+        arena.worldbody.add(
+            "geom", pos=list(item.position), quat=_yaw_quaternion(item.yaw), **geom_options
+        )
+
+    arena.worldbody.add(
+        "light",
+        name="sun",
+        directional=True,
+        castshadow=False,
+        pos=[0, 0, 2],
+        dir=[0.3, 0.2, -1],
+        diffuse=[0.45, 0.45, 0.45],
+        specular=[0, 0, 0],
+    )
+    # Looks straight down; 50 deg vertical field covers the wall tops at +-0.54 m.
+    arena.worldbody.add(
+        "camera", name=OVERHEAD_CAMERA, pos=[0, 0, 1.45], xyaxes=[1, 0, 0, 0, 1, 0], fovy=50
+    )
+
+    robot = mjcf.from_path(str(ROBOT_XML))
+    robot.model = ROBOT_PREFIX
+    attachment_frame = arena.attach(robot)
+    attachment_frame.add("freejoint")
+    arena.keyframe.add("key", name="home", qpos=home_qpos())
+    return arena
+
+
+def load_arena_model():
+    """Compile the arena with the e-puck into a ``mujoco.MjModel``."""
+    mujoco = import_mujoco()
+    arena = build_arena()
+    return mujoco.MjModel.from_xml_string(arena.to_xml_string(), assets=arena.get_assets())

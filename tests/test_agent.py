@@ -1,0 +1,137 @@
+"""The agent end to end on a small real gridworld: learning, determinism, persistence, errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from learner import AgentConfig, HistoryTest, NotFittedError, RLVCAgent, SaccadeTreeAgent
+from sim.gridworld import VisualGridworldEnv
+
+
+@pytest.fixture
+def grid(textured_images):
+    return VisualGridworldEnv(images=textured_images)
+
+
+def optimal_fraction(agent, env):
+    hits = 0
+    for cell in env.free_cells():
+        agent.begin_episode()
+        hits += agent.act(env.cell_image(cell)) in env.optimal_actions(cell)
+    return hits / len(env.free_cells())
+
+
+@pytest.fixture(scope="module")
+def learned(request):
+    from tests.conftest import textured_image
+
+    env = VisualGridworldEnv(images=np.stack([textured_image(s) for s in range(16)]))
+    return env, SaccadeTreeAgent(seed=3, max_episodes=60).learn(env)
+
+
+def test_learns_the_optimal_policy_on_the_paper_grid(learned):
+    env, agent = learned
+    assert agent.converged_
+    assert optimal_fraction(agent, env) == 1.0
+    assert 2 <= agent.tree_.n_leaves <= 13
+
+
+def test_same_seed_same_tree(learned, textured_images):
+    env, agent = learned
+    again = SaccadeTreeAgent(seed=3, max_episodes=60).learn(VisualGridworldEnv(images=textured_images))
+    assert again.to_dict()["tree"] == agent.to_dict()["tree"]
+    assert again.to_dict()["q_table"] == agent.to_dict()["q_table"]
+
+
+def test_save_load_decides_identically(learned, tmp_path):
+    env, agent = learned
+    path = agent.save(tmp_path / "model.json")
+    loaded = SaccadeTreeAgent.load(path)
+    assert loaded.to_dict() == agent.to_dict()
+    for cell in env.free_cells():
+        agent.begin_episode()
+        loaded.begin_episode()
+        first, second = agent.decide(env.cell_image(cell)), loaded.decide(env.cell_image(cell))
+        assert first[0] == second[0] and first[1] == second[1]
+
+
+def test_acting_before_learning_raises():
+    with pytest.raises(NotFittedError, match="call learn"):
+        SaccadeTreeAgent().act(np.zeros((64, 64, 3), np.uint8))
+
+
+def test_corrupt_or_missing_model_files_raise_clear_errors(learned, tmp_path):
+    _, agent = learned
+    path = agent.save(tmp_path / "model.json")
+    path.write_text(path.read_text()[:500])
+    with pytest.raises(ValueError, match="not a readable saccade-tree model"):
+        SaccadeTreeAgent.load(path)
+    data = agent.to_dict()
+    data["format"] = "something-else"
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="format"):
+        SaccadeTreeAgent.load(path)
+    with pytest.raises(FileNotFoundError, match="no model file"):
+        SaccadeTreeAgent.load(tmp_path / "missing.json")
+
+
+def test_observation_of_the_wrong_shape_is_refused(learned):
+    _, agent = learned
+    agent.begin_episode()
+    with pytest.raises(ValueError, match="shape"):
+        agent.act(np.zeros((32, 32, 3), np.uint8))
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"radius": 0}, "radius"),
+        ({"n_codewords": 0}, "n_codewords"),
+        ({"extractor": "f9"}, "extractor"),
+        ({"selection": "greedy"}, "selection"),
+        ({"n_candidates": 0, "history_depth": 0}, "candidates"),
+        ({"discount": 1.5}, "discount"),
+    ],
+)
+def test_bad_configurations_name_the_value(settings, message):
+    with pytest.raises(ValueError, match=message):
+        AgentConfig(**settings)
+
+
+def test_radius_too_large_for_the_image_is_refused(grid):
+    with pytest.raises(ValueError, match="cannot fit"):
+        SaccadeTreeAgent(radius=40, max_episodes=2, max_iterations=1).learn(grid)
+
+
+def test_unknown_setting_is_refused():
+    with pytest.raises(ValueError, match="unknown agent settings"):
+        AgentConfig.from_dict({"radius": 5, "radius_px": 3})
+
+
+def test_history_resolves_the_fig5_aliasing(textured_images):
+    # Cells 2, 5, 12 and 15 show one image (Fig. 5); only the previous action tells them apart.
+    env = VisualGridworldEnv(images=textured_images, shared_cells=(2, 5, 12, 15))
+    agent = SaccadeTreeAgent(seed=0, history_depth=1, max_episodes=60).learn(env)
+    assert any(isinstance(n.test, HistoryTest) for n in agent.tree_.nodes.values())
+    hits = decisions = 0
+    for start in env.free_cells():
+        observation, info = env.reset(options={"cell": start})
+        agent.begin_episode()
+        for step in range(20):
+            action = agent.act(observation)
+            if step > 0:
+                decisions += 1
+                hits += action in env.optimal_actions(info["cell"])
+            observation, _, terminated, _, info = env.step(action)
+            if terminated:
+                break
+    assert hits == decisions
+
+
+def test_rlvc_learns_with_presence_tests(textured_images):
+    env = VisualGridworldEnv(images=textured_images)
+    agent = RLVCAgent(seed=0, max_episodes=40, max_iterations=4).learn(env)
+    tests = [n.test for n in agent.tree_.nodes.values() if n.test is not None]
+    assert tests and all(t.kind == "presence" for t in tests)
+    assert all(set(n.children) <= {0, 1} for n in agent.tree_.nodes.values())
