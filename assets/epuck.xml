@@ -28,12 +28,18 @@
             mass="0.005"/>
         </default>
         <default class="skid">
-          <!-- Frictionless ball casters that keep the body level. -->
-          <geom type="sphere" size="0.0025" condim="1" mass="0"/>
+          <!-- Frictionless ball casters that keep the body level. priority="1" makes
+               their condim 1 win over the floor's condim 3 (MuJoCo otherwise takes
+               the larger condim of the two geoms and the skids would drag). -->
+          <geom type="sphere" size="0.0025" condim="1" priority="1" mass="0"/>
         </default>
       </default>
       <default class="wheel_joint">
-        <joint type="hinge" axis="0 1 0"/>
+        <!-- Armature stands for the geared motor's reflected rotor inertia (a
+             modelling choice, not a measured e-puck value): without it the 5 g
+             wheel's tiny inertia makes the torque-limited servo overshoot, the
+             wheels slip and the body rocks. -->
+        <joint type="hinge" axis="0 1 0" armature="5e-5"/>
       </default>
       <default class="wheel_motor">
         <!-- Velocity servo; 6.28 rad/s is the e-puck's top wheel speed. A larger

@@ -567,19 +567,28 @@ def _validated_images(images: Any) -> np.ndarray:
 # ----------------------------------------------------------- image sources
 # Shared by the gridworld and the recognition env (sim.recognition).
 
+N_SOURCE_SCENES = 16
+"""Scenes offered by ``image_source="scenes"``: the first 16 of :func:`sim.scenes.list_scenes`,
+the ones rich in SIFT keypoints (the paper's Fig. 7 uses 16 scenes); the last ones
+give almost no keypoints and would make cells unrecognisable."""
+
 
 def source_image_count(image_source: str, coil_dir: str | Path | None = None) -> int:
-    """How many distinct images ``image_source`` offers (indices ``0..count-1``)."""
+    """How many distinct images ``image_source`` offers (image indices ``0..count-1``)."""
     if image_source == "objects":
         from sim.objects import N_OBJECTS
 
         return N_OBJECTS
     if image_source == "coil":
-        return len(_coil_objects(coil_dir))
-    if image_source == "scenes":
-        from sim.scenes import list_scenes
+        if coil_dir is None:
+            raise ValueError(
+                "image_source='coil' needs coil_dir, the folder of COIL-100's obj{i}__{angle}.png"
+            )
+        from sim.coil import N_OBJECTS
 
-        return len(list_scenes())
+        return N_OBJECTS
+    if image_source == "scenes":
+        return N_SOURCE_SCENES
     raise ValueError(f"image_source must be one of {IMAGE_SOURCES}, got {image_source!r}")
 
 
@@ -597,36 +606,51 @@ def load_source_images(
     Parameters
     ----------
     image_source : {"objects", "coil", "scenes"}
-        The project's generated objects (:mod:`sim.objects`), a local COIL-100
-        folder (:mod:`sim.coil`) or natural scenes (:mod:`sim.scenes`).
+        ``"objects"``: the generated stand-in objects of :mod:`sim.objects`
+        (index k is object k). ``"coil"``: a local COIL-100 folder read by
+        :func:`sim.coil.load_coil` (index k is COIL-100's ``obj{k+1}``).
+        ``"scenes"``: the natural scenes ``sim.scenes.list_scenes()[k]``,
+        640 x 480, ``k < N_SOURCE_SCENES``.
     indices : sequence of int
         Image indices, ``0..source_image_count(image_source) - 1``.
     views : sequence of int, default (0,)
-        Turntable views (5 degree steps) of objects and COIL images.
+        Turntable views of objects and COIL images: view ``v`` is the object
+        turned by ``5 * v`` degrees.
     coil_dir : path, optional
         COIL-100 folder, required for ``"coil"``.
     n_views : int, optional
         Random transformed views per scene (default 5, paper III.E); scenes only.
     image_seed : int, default 0
-        Seeds the scene views: image ``i`` gets the views drawn with
-        ``np.random.default_rng((image_seed, i))``, whichever other images are loaded.
+        Seeds the scene views: scene ``k`` gets :func:`sim.scenes.transformed_views`
+        drawn with ``np.random.default_rng((image_seed, k))``, the same whichever
+        other scenes are loaded.
     """
     if image_source not in IMAGE_SOURCES:
         raise ValueError(f"image_source must be one of {IMAGE_SOURCES}, got {image_source!r}")
+    n_available = source_image_count(image_source, coil_dir)
+    out_of_range = [i for i in indices if not 0 <= i < n_available]
+    if out_of_range:
+        raise ValueError(
+            f"image indices {out_of_range} are outside 0..{n_available - 1} of {image_source!r}"
+        )
     if image_source != "scenes":
         if n_views is not None:
             raise ValueError(
                 f"n_views={n_views!r} applies to image_source='scenes' only; "
-                f"{image_source!r} images have one view each here"
+                f"{image_source!r} images have their turntable views instead"
             )
         if image_source == "objects":
             from sim.objects import object_views
 
             return np.stack([object_views(int(i), views=tuple(views)) for i in indices])
         from sim.coil import load_coil
+        from sim.objects import DEGREES_PER_VIEW
 
-        objects = _coil_objects(coil_dir)
-        return load_coil(coil_dir, objects=[objects[i] for i in indices], angles=views)
+        return load_coil(
+            coil_dir,
+            objects=[int(i) + 1 for i in indices],
+            angles=[DEGREES_PER_VIEW * int(v) for v in views],
+        )
     from sim.scenes import list_scenes, load_scene, transformed_views
 
     n_views = DEFAULT_SCENE_VIEWS if n_views is None else n_views
@@ -643,13 +667,3 @@ def load_source_images(
             for i in indices
         ]
     )
-
-
-def _coil_objects(coil_dir: str | Path | None) -> list[int]:
-    if coil_dir is None:
-        raise ValueError(
-            "image_source='coil' needs coil_dir, the folder of obj{i}__{angle}.png files"
-        )
-    from sim.coil import coil_objects
-
-    return coil_objects(coil_dir)

@@ -1,0 +1,124 @@
+"""What every experiment script shares: a CLI built from config dataclasses,
+the run folder (config, summary, model, checkpoint, plots, MCAP log), and the
+recorder flags ``--log``, ``--log-every``, ``--no-log``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import inspect
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from learner import AgentConfig  # noqa: E402
+
+
+def field_docs(cls) -> dict[str, str]:
+    """The docstring under each field of a dataclass (attribute docstrings, read from its source)."""
+    docs, previous = {}, None
+    for node in ast.parse(inspect.getsource(cls)).body[0].body:
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            previous = node.target.id
+        elif previous and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            docs[previous] = " ".join(str(node.value.value).split())
+            previous = None
+    return docs
+
+
+def _parse_list(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(part) for part in text.split(",") if part.strip())
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from error
+
+
+def add_dataclass_arguments(parser: argparse.ArgumentParser, cls, defaults: dict | None = None, title=None):
+    """One ``--flag`` per field of ``cls`` with its docstring and default in ``--help``."""
+    group = parser.add_argument_group(title or cls.__name__)
+    docs = field_docs(cls)
+    defaults = defaults or {}
+    for field in dataclasses.fields(cls):
+        default = defaults.get(field.name, field.default)
+        flag = "--" + field.name.replace("_", "-")
+        help_text = f"{docs.get(field.name, '')} (default: {default})"
+        if field.type in ("bool", bool):
+            group.add_argument(flag, default=default, action=argparse.BooleanOptionalAction, help=help_text)
+        elif isinstance(default, tuple) or "tuple" in str(field.type):
+            group.add_argument(flag, default=default, type=_parse_list, metavar="N,N,...", help=help_text)
+        else:
+            kind = type(default) if default is not None else (int if "int" in str(field.type) else str)
+            group.add_argument(flag, default=default, type=kind, help=help_text)
+    return group
+
+
+def dataclass_from_args(cls, args: argparse.Namespace):
+    return cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls)})
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("run folder and log")
+    group.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<script>-<time>)")
+    group.add_argument("--summary", type=Path, default=None, help="also write the summary JSON here")
+    group.add_argument("--log", type=Path, default=None, help="MCAP log file (default: <out>/log.mcap)")
+    group.add_argument("--log-every", type=int, default=10, help="record every Nth episode in full; metrics always (default: 10)")
+    group.add_argument("--no-log", action="store_true", help="write no MCAP log")
+    group.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class RunFolder:
+    """A run's folder: ``config.json``, ``summary.json``, ``model.json``, ``checkpoint.json``, plots, ``log.mcap``."""
+
+    def __init__(self, out: Path | None, script: str):
+        if out is None:
+            out = Path("runs") / f"{script}-{time.strftime('%Y%m%d-%H%M%S')}"
+        self.path = Path(out)
+        self.path.mkdir(parents=True, exist_ok=True)
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    def write_json(self, name: str, data) -> Path:
+        path = self.file(name)
+        temporary = path.with_name(path.name + ".tmp")
+        temporary.write_text(json.dumps(data, indent=2, default=_json_default))
+        temporary.replace(path)
+        return path
+
+
+def _json_default(value):
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if dataclasses.is_dataclass(value):
+        return dataclasses.asdict(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=None, resume=False):
+    """The MCAP recorder the flags ask for, or None with ``--no-log``."""
+    if args.no_log:
+        return None
+    from recording import McapRecorder
+
+    path = args.log or run.file("log.mcap")
+    if resume and Path(path).exists():
+        path = Path(path).with_name(Path(path).stem + f"-resumed-{time.strftime('%H%M%S')}.mcap")
+    return McapRecorder(path, config=config, log_every=args.log_every, arena=arena, action_names=action_names, allow_overwrite=not resume)
+
+
+def write_summary(args, run: RunFolder, summary: dict) -> None:
+    run.write_json("summary.json", summary)
+    if args.summary:
+        Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.summary).write_text(json.dumps(summary, indent=2, default=_json_default))
+
+
+def agent_config(args) -> AgentConfig:
+    return dataclass_from_args(AgentConfig, args)

@@ -1,0 +1,159 @@
+#!/usr/bin/env python
+"""Saccade-Tree (or RLVC) on the visual gridworld: paper section III.A-B, Figs. 1, 2, 3, 5.
+
+Examples::
+
+    python scripts/train_gridworld.py                                  # Fig. 1: 4x4, obstacles 6 and 11, goal 16
+    python scripts/train_gridworld.py --condition 4                    # Fig. 2, condition 4
+    python scripts/train_gridworld.py --shared-cells 2,5,12,15 --history-depth 1   # Fig. 5
+    python scripts/train_gridworld.py --size 10 --obstacles 12,13,... --goal 100 --max-episodes 400
+
+The run folder holds config.json, model.json, summary.json, tree.png,
+learning_curve.png and log.mcap.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import runkit  # noqa: E402
+from plots import draw_tree, plot_learning_curve  # noqa: E402
+
+from learner import AgentConfig, RLVCAgent, SaccadeTreeAgent  # noqa: E402
+from learner.evaluation import policy_optimality  # noqa: E402
+from sim.gridworld import VisualGridworldEnv  # noqa: E402
+
+METHODS = {"saccade-tree": SaccadeTreeAgent, "rlvc": RLVCAgent}
+
+
+@dataclass(frozen=True)
+class GridworldTask:
+    """The visual gridworld and the method run on it."""
+
+    size: int = 4
+    """Side N of the N x N grid."""
+    obstacles: tuple = (6, 11)
+    """Obstacle cells (numbered 1..N*N row-major from the top-left)."""
+    goal: int = 16
+    """Goal cell."""
+    condition: int = 0
+    """Fig. 2 image-sharing condition 1-4 on the paper's 4x4 grid; 0 for none."""
+    shared_cells: tuple = ()
+    """Cells that all show one image (Fig. 5: 2,5,12,15); empty for none."""
+    image_source: str = "objects"
+    """objects (generated COIL-100 stand-in), coil (a local COIL-100 folder) or scenes (natural 640x480)."""
+    coil_dir: str = ""
+    """COIL-100 folder for --image-source coil."""
+    n_views: int = 0
+    """Transformed views per cell for --image-source scenes (0: the environment's default, 5)."""
+    image_seed: int = 0
+    """Which images go to which cells."""
+    method: str = "saccade-tree"
+    """saccade-tree or rlvc (tabular: see scripts/reproduce_paper.py and learner.tabular)."""
+    max_episode_steps: int = 100
+    """Episode step limit."""
+
+    def make_env(self):
+        from gymnasium.wrappers import TimeLimit
+
+        kwargs = {"image_source": self.image_source, "image_seed": self.image_seed}
+        if self.condition:
+            kwargs["condition"] = self.condition
+        if self.shared_cells:
+            kwargs["shared_cells"] = self.shared_cells
+        if self.coil_dir:
+            kwargs["coil_dir"] = self.coil_dir
+        if self.n_views:
+            kwargs["n_views"] = self.n_views
+        env = VisualGridworldEnv(self.size, self.obstacles, self.goal, **kwargs)
+        return TimeLimit(env, max_episode_steps=self.max_episode_steps)
+
+
+def cell_labels(agent, env) -> dict[int, str]:
+    """Leaf id -> the free cells whose image (with no history) ends there."""
+    grid = env.unwrapped
+    found: dict[int, list[int]] = {}
+    for cell in grid.free_cells():
+        agent.begin_episode()
+        leaf = agent.decide(grid.cell_image(cell))[0].leaf
+        found.setdefault(leaf, []).append(cell)
+    return {leaf: ",".join(map(str, cells)) for leaf, cells in found.items()}
+
+
+def train(task: GridworldTask, config: AgentConfig, run: runkit.RunFolder | None = None, args=None, progress=False) -> dict:
+    """Learn on the task, evaluate, write the run folder; return the summary."""
+    if task.method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {task.method!r}")
+    env = task.make_env()
+    agent = METHODS[task.method](config)
+    everything = {"task": asdict(task), "agent": config.to_dict()}
+    recorder = None
+    if run is not None:
+        run.write_json("config.json", everything)
+        if args is not None:
+            recorder = runkit.make_recorder(args, run, {**asdict(task), **config.to_dict()}, action_names=env.unwrapped.ACTION_NAMES)
+    started = time.perf_counter()
+    try:
+        agent.learn(env, callbacks=[recorder] if recorder else [], progress=progress)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    wall = time.perf_counter() - started
+    optimality = policy_optimality(agent, env)
+    cost = agent.perception_cost()
+    decisions = sum(r["steps"] for r in agent.curve_)
+    summary = {
+        **agent.summary(),
+        "policy_optimal_fraction": optimality["rollout_after_first"] if config.history_depth else optimality["static"],
+        "policy_optimal_static": optimality["static"],
+        "policy_optimal_first_step": optimality["rollout_first"],
+        "policy_optimal_after_first": optimality["rollout_after_first"],
+        "mean_greedy_return": optimality["mean_return"],
+        "greedy_success_rate": optimality["success_rate"],
+        "has_history_test": any(n.test is not None and n.test.kind == "history" for n in agent.tree_.nodes.values()),
+        "decisions": decisions,
+        "perception_pixels_per_decision": cost["pixels_processed"] / max(decisions, 1),
+        "wall_seconds": wall,
+        "seed": config.seed,
+        "image_source": task.image_source,
+    }
+    if run is not None:
+        agent.save(run.file("model.json"))
+        draw_tree(agent, run.file("tree.png"), cell_labels(agent, env))
+        plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+        run.write_json("summary.json", summary)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    runkit.add_dataclass_arguments(parser, GridworldTask, title="task")
+    runkit.add_dataclass_arguments(parser, AgentConfig, title="agent (paper defaults)")
+    runkit.add_run_arguments(parser)
+    return parser
+
+
+def main(argv=None) -> dict:
+    args = build_parser().parse_args(argv)
+    try:
+        task = runkit.dataclass_from_args(GridworldTask, args)
+        config = runkit.agent_config(args)
+    except ValueError as error:
+        raise SystemExit(f"error: {error}") from error
+    run = runkit.RunFolder(args.out, "gridworld")
+    summary = train(task, config, run, args, progress=not args.quiet)
+    runkit.write_summary(args, run, summary)
+    keys = ("n_states", "avg_depth", "phases", "policy_optimal_fraction", "mean_greedy_return", "converged", "wall_seconds")
+    print(" ".join(f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}" for k in keys))
+    print(f"run folder: {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()
