@@ -5,8 +5,8 @@ footer, and its last chunk may be cut short or still carry the placeholder
 length the writer fills in when the chunk is finished. :func:`read_run`
 therefore reads the records in one forward pass (``mcap``'s
 :class:`~mcap.stream_reader.StreamReader`, the streaming reader that never
-seeks to the footer) and stops cleanly at the first incomplete record: every
-complete chunk is read, i.e. every episode the recorder flushed.
+seeks to the footer, with CRC checks) and stops cleanly at the first incomplete
+record: every complete chunk is read, i.e. every episode the recorder flushed.
 """
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, BinaryIO, NamedTuple
 
 from mcap.decoder import DecoderFactory
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 
@@ -65,6 +65,23 @@ class JsonDecoderFactory(DecoderFactory):
         return json.loads
 
 
+class _WholeReads:
+    """A binary file whose ``read(n)`` returns ``n`` bytes or raises :class:`EndOfFile`.
+
+    ``mcap``'s stream reader checks only for an empty read; a record cut inside
+    a length field or a chunk would otherwise be parsed from short data.
+    """
+
+    def __init__(self, stream: BinaryIO):
+        self._stream = stream
+
+    def read(self, size: int) -> bytes:
+        data = self._stream.read(size)
+        if len(data) < size:
+            raise EndOfFile(f"the file ends {size - len(data)} bytes into a record")
+        return data
+
+
 def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
     """Decode every message of the run log at ``path`` (or only those of ``topics``).
 
@@ -92,7 +109,7 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
             raise ValueError(f"{str(path)!r} is not an MCAP file (bad magic bytes)")
         stream.seek(0)
         try:
-            for record in StreamReader(stream).records:
+            for record in StreamReader(_WholeReads(stream), validate_crcs=True).records:
                 if isinstance(record, Message):
                     channel = channels[record.channel_id]
                     if wanted is not None and channel.topic not in wanted:
@@ -112,8 +129,9 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
                     metadata[record.name] = dict(record.metadata)
                 elif isinstance(record, Footer):
                     complete = True
-        except McapError:
-            # The file was cut short (killed writer): keep everything read so far.
+        except (McapError, CRCValidationError):
+            # The file was cut short (killed writer): keep everything read so far. A chunk the
+            # writer had not finished still has its placeholder length and stops reading too.
             complete = False
     return RunLog(messages, metadata, complete)
 

@@ -37,7 +37,9 @@ def _edge_label(test, value, n_codewords, action_names) -> str:
     return str(value)
 
 
-def draw_tree(agent, path: Path, leaf_labels: dict[int, str] | None = None, title: str = "") -> Path:
+def draw_tree(
+    agent, path: Path, leaf_labels: dict[int, str] | None = None, title: str = ""
+) -> Path:
     """Draw ``agent.tree_``: tests in internal nodes, values on edges, greedy actions at leaves.
 
     ``leaf_labels`` (leaf id -> text) shows, e.g., the grid cells classified under each leaf.
@@ -68,8 +70,16 @@ def draw_tree(agent, path: Path, leaf_labels: dict[int, str] | None = None, titl
             cx, cy = positions[child]
             axes.plot([x, cx], [y, cy], color="0.6", lw=1, zorder=1)
             label = _edge_label(node.test, value, n_codewords, names)
-            axes.text((x + cx) / 2, (y + cy) / 2, label, color="tab:blue", fontsize=7, ha="center", va="center",
-                      bbox={"fc": "white", "ec": "none", "pad": 0.5})
+            axes.text(
+                (x + cx) / 2,
+                (y + cy) / 2,
+                label,
+                color="tab:blue",
+                fontsize=7,
+                ha="center",
+                va="center",
+                bbox={"fc": "white", "ec": "none", "pad": 0.5},
+            )
         if node.is_leaf:
             action = names[q_table.greedy(node.id)]
             axes.scatter([x], [y], s=500, color="tab:orange", zorder=2)
@@ -89,12 +99,20 @@ def draw_tree(agent, path: Path, leaf_labels: dict[int, str] | None = None, titl
     return path
 
 
-def plot_learning_curve(curve: list[dict], path: Path, reference: float | None = None, title: str = "") -> Path:
+def plot_learning_curve(
+    curve: list[dict], path: Path, reference: float | None = None, title: str = ""
+) -> Path:
     """Mean return per phase (policy and tree-update phases apart) and the number of states."""
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for kind, marker in (("policy", "o-"), ("tree-update", "s--")):
         records = [r for r in curve if r["kind"] == kind]
-        top.plot([r["phase"] for r in records], [r["mean_return"] for r in records], marker, label=f"{kind} phases", ms=4)
+        top.plot(
+            [r["phase"] for r in records],
+            [r["mean_return"] for r in records],
+            marker,
+            label=f"{kind} phases",
+            ms=4,
+        )
     if reference is not None:
         top.axhline(reference, color="tab:red", lw=1, label="reference")
     top.set_ylabel("mean return")

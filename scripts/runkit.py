@@ -35,10 +35,14 @@ def _parse_list(text: str) -> tuple[int, ...]:
     try:
         return tuple(int(part) for part in text.split(",") if part.strip())
     except ValueError as error:
-        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from error
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated whole numbers, got {text!r}"
+        ) from error
 
 
-def add_dataclass_arguments(parser: argparse.ArgumentParser, cls, defaults: dict | None = None, title=None):
+def add_dataclass_arguments(
+    parser: argparse.ArgumentParser, cls, defaults: dict | None = None, title=None
+):
     """One ``--flag`` per field of ``cls`` with its docstring and default in ``--help``."""
     group = parser.add_argument_group(title or cls.__name__)
     docs = field_docs(cls)
@@ -48,11 +52,17 @@ def add_dataclass_arguments(parser: argparse.ArgumentParser, cls, defaults: dict
         flag = "--" + field.name.replace("_", "-")
         help_text = f"{docs.get(field.name, '')} (default: {default})"
         if field.type in ("bool", bool):
-            group.add_argument(flag, default=default, action=argparse.BooleanOptionalAction, help=help_text)
+            group.add_argument(
+                flag, default=default, action=argparse.BooleanOptionalAction, help=help_text
+            )
         elif isinstance(default, tuple) or "tuple" in str(field.type):
-            group.add_argument(flag, default=default, type=_parse_list, metavar="N,N,...", help=help_text)
+            group.add_argument(
+                flag, default=default, type=_parse_list, metavar="N,N,...", help=help_text
+            )
         else:
-            kind = type(default) if default is not None else (int if "int" in str(field.type) else str)
+            kind = (
+                type(default) if default is not None else (int if "int" in str(field.type) else str)
+            )
             group.add_argument(flag, default=default, type=kind, help=help_text)
     return group
 
@@ -63,10 +73,21 @@ def dataclass_from_args(cls, args: argparse.Namespace):
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("run folder and log")
-    group.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<script>-<time>)")
-    group.add_argument("--summary", type=Path, default=None, help="also write the summary JSON here")
-    group.add_argument("--log", type=Path, default=None, help="MCAP log file (default: <out>/log.mcap)")
-    group.add_argument("--log-every", type=int, default=10, help="record every Nth episode in full; metrics always (default: 10)")
+    group.add_argument(
+        "--out", type=Path, default=None, help="run folder (default: runs/<script>-<time>)"
+    )
+    group.add_argument(
+        "--summary", type=Path, default=None, help="also write the summary JSON here"
+    )
+    group.add_argument(
+        "--log", type=Path, default=None, help="MCAP log file (default: <out>/log.mcap)"
+    )
+    group.add_argument(
+        "--log-every",
+        type=int,
+        default=10,
+        help="record every Nth episode in full; metrics always (default: 10)",
+    )
     group.add_argument("--no-log", action="store_true", help="write no MCAP log")
     group.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -110,7 +131,14 @@ def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=N
     path = args.log or run.file("log.mcap")
     if resume and Path(path).exists():
         path = Path(path).with_name(Path(path).stem + f"-resumed-{time.strftime('%H%M%S')}.mcap")
-    return McapRecorder(path, config=config, log_every=args.log_every, arena=arena, action_names=action_names, allow_overwrite=not resume)
+    return McapRecorder(
+        path,
+        config=config,
+        log_every=args.log_every,
+        arena=arena,
+        action_names=action_names,
+        allow_overwrite=not resume,
+    )
 
 
 def write_summary(args, run: RunFolder, summary: dict) -> None:

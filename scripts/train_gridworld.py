@@ -86,7 +86,13 @@ def cell_labels(agent, env) -> dict[int, str]:
     return {leaf: ",".join(map(str, cells)) for leaf, cells in found.items()}
 
 
-def train(task: GridworldTask, config: AgentConfig, run: runkit.RunFolder | None = None, args=None, progress=False) -> dict:
+def train(
+    task: GridworldTask,
+    config: AgentConfig,
+    run: runkit.RunFolder | None = None,
+    args=None,
+    progress=False,
+) -> dict:
     """Learn on the task, evaluate, write the run folder; return the summary."""
     if task.method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {task.method!r}")
@@ -97,7 +103,12 @@ def train(task: GridworldTask, config: AgentConfig, run: runkit.RunFolder | None
     if run is not None:
         run.write_json("config.json", everything)
         if args is not None:
-            recorder = runkit.make_recorder(args, run, {**asdict(task), **config.to_dict()}, action_names=env.unwrapped.ACTION_NAMES)
+            recorder = runkit.make_recorder(
+                args,
+                run,
+                {**asdict(task), **config.to_dict()},
+                action_names=env.unwrapped.ACTION_NAMES,
+            )
     started = time.perf_counter()
     try:
         agent.learn(env, callbacks=[recorder] if recorder else [], progress=progress)
@@ -110,13 +121,17 @@ def train(task: GridworldTask, config: AgentConfig, run: runkit.RunFolder | None
     decisions = sum(r["steps"] for r in agent.curve_)
     summary = {
         **agent.summary(),
-        "policy_optimal_fraction": optimality["rollout_after_first"] if config.history_depth else optimality["static"],
+        "policy_optimal_fraction": optimality["rollout_after_first"]
+        if config.history_depth
+        else optimality["static"],
         "policy_optimal_static": optimality["static"],
         "policy_optimal_first_step": optimality["rollout_first"],
         "policy_optimal_after_first": optimality["rollout_after_first"],
         "mean_greedy_return": optimality["mean_return"],
         "greedy_success_rate": optimality["success_rate"],
-        "has_history_test": any(n.test is not None and n.test.kind == "history" for n in agent.tree_.nodes.values()),
+        "has_history_test": any(
+            n.test is not None and n.test.kind == "history" for n in agent.tree_.nodes.values()
+        ),
         "decisions": decisions,
         "perception_pixels_per_decision": cost["pixels_processed"] / max(decisions, 1),
         "wall_seconds": wall,
@@ -132,7 +147,9 @@ def train(task: GridworldTask, config: AgentConfig, run: runkit.RunFolder | None
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     runkit.add_dataclass_arguments(parser, GridworldTask, title="task")
     runkit.add_dataclass_arguments(parser, AgentConfig, title="agent (paper defaults)")
     runkit.add_run_arguments(parser)
@@ -149,8 +166,21 @@ def main(argv=None) -> dict:
     run = runkit.RunFolder(args.out, "gridworld")
     summary = train(task, config, run, args, progress=not args.quiet)
     runkit.write_summary(args, run, summary)
-    keys = ("n_states", "avg_depth", "phases", "policy_optimal_fraction", "mean_greedy_return", "converged", "wall_seconds")
-    print(" ".join(f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}" for k in keys))
+    keys = (
+        "n_states",
+        "avg_depth",
+        "phases",
+        "policy_optimal_fraction",
+        "mean_greedy_return",
+        "converged",
+        "wall_seconds",
+    )
+    print(
+        " ".join(
+            f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}"
+            for k in keys
+        )
+    )
     print(f"run folder: {run.path}")
     return summary
 

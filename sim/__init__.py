@@ -5,6 +5,10 @@ Importing :mod:`sim` registers ``SaccadeTree/VisualGridworld-v0``,
 Knows nothing of the learner.
 """
 
+import gymnasium
+
 from sim.registration import register_envs
 
 register_envs()
+if "SaccadeTree/EpuckServo-v0" not in gymnasium.registry:
+    gymnasium.register(id="SaccadeTree/EpuckServo-v0", entry_point="sim.epuck:EpuckServoEnv", max_episode_steps=100)

@@ -56,7 +56,9 @@ class VisualGridworldEnv(gym.Env):
 
     Observation Space
         ``Box(0, 255, (H, W, 3), uint8)``: only the image of the current cell
-        (one of its ``n_views`` views). Nothing positional is observed.
+        (one of its ``n_views`` views). Nothing positional is observed: ``info``
+        carries ``cell`` (1-based), ``position`` ((row, col), 0-based) and
+        ``view`` for evaluation and baselines only.
 
     Rewards
         -1 for a move into an obstacle or off the grid (the agent stays put),
@@ -69,7 +71,8 @@ class VisualGridworldEnv(gym.Env):
     Episode End
         Terminated when the goal is reached. No truncation inside the env:
         ``SaccadeTree/VisualGridworld-v0`` is registered with
-        ``max_episode_steps=100`` (a ``TimeLimit``).
+        ``max_episode_steps=100`` (a ``TimeLimit``). Stepping after the end
+        raises ``RuntimeError`` until :meth:`reset`.
 
     Arguments
         size : int, default 4
@@ -91,9 +94,10 @@ class VisualGridworldEnv(gym.Env):
         image_source : {"objects", "coil", "scenes"}, optional
             ``"objects"`` (default): the project's 100 generated objects,
             128 x 128, view 0 (image index k is object k). ``"coil"``: a local
-            COIL-100 folder ``coil_dir``, angle 0. ``"scenes"``: natural
-            640 x 480 scenes with ``n_views`` random translated, scaled and
-            rotated views per image (paper III.E, Fig. 7a).
+            COIL-100 folder ``coil_dir``, angle 0 (image index k is ``obj{k+1}``).
+            ``"scenes"``: the 16 natural scenes rich in SIFT keypoints
+            (:data:`N_SOURCE_SCENES`), 640 x 480, with ``n_views`` random
+            translated, scaled and rotated views per image (paper III.E, Fig. 7a).
         images : array-like, optional
             Explicit images instead of a source: ``(n_images, H, W, 3)`` or
             ``(n_images, n_views, H, W, 3)`` uint8 (image index k is

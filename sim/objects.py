@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import colorsys
+import hashlib
 import numbers
 import os
 import tempfile
@@ -34,6 +35,7 @@ import zipfile
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 
 import cv2
@@ -353,27 +355,36 @@ def _render_views(index: int) -> np.ndarray:
     return views
 
 
-def _read_cache(path: Path) -> np.ndarray | None:
-    """The cached views, or None when the file is missing, unreadable or of the wrong shape."""
+def _fingerprint(index: int) -> str:
+    """Hash of everything the pixels depend on: a cache made otherwise is rendered again."""
+    recipe = f"{object_xml(index)}\nsupersample={_SUPERSAMPLE}\nmujoco={version('mujoco')}"
+    return hashlib.sha256(recipe.encode()).hexdigest()
+
+
+def _read_cache(path: Path, fingerprint: str) -> np.ndarray | None:
+    """The cached views, or None when the file is missing, corrupt, stale or of the wrong shape."""
     try:
         with np.load(path, allow_pickle=False) as archive:
             views = archive["views"]
+            cached_fingerprint = str(archive["fingerprint"])
     except FileNotFoundError:
         return None
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error):
         return None  # a corrupt file: render again and overwrite it
+    if cached_fingerprint != fingerprint:
+        return None  # made by another object design, rendering setting or MuJoCo version
     if views.shape != (N_VIEWS, IMAGE_SIZE, IMAGE_SIZE, 3) or views.dtype != np.uint8:
         return None
     return views
 
 
-def _write_cache(path: Path, views: np.ndarray) -> None:
+def _write_cache(path: Path, views: np.ndarray, fingerprint: str) -> None:
     """Write atomically: a temporary file in the same folder, then ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
     try:
         with os.fdopen(descriptor, "wb") as file:
-            np.savez_compressed(file, views=views)
+            np.savez_compressed(file, views=views, fingerprint=np.array(fingerprint))
             file.flush()
             os.fsync(file.fileno())
         os.replace(temporary, path)
@@ -406,15 +417,18 @@ def object_views(index: int, views: Sequence[int] | None = None) -> np.ndarray:
     Notes
     -----
     The first call for an object renders all of its 72 views and caches them
-    (see :func:`cache_dir`); a missing or corrupt cache file is rendered again.
+    (see :func:`cache_dir`) with a fingerprint of the object's MJCF, the
+    rendering settings and the MuJoCo version; a missing, corrupt or stale
+    cache file is rendered again.
     """
     index = _check_index(index)
     selected = _check_views(views)
     path = cache_dir() / f"obj{index:03d}.npz"
-    all_views = _read_cache(path)
+    fingerprint = _fingerprint(index)
+    all_views = _read_cache(path, fingerprint)
     if all_views is None:
         all_views = _render_views(index)
-        _write_cache(path, all_views)
+        _write_cache(path, all_views, fingerprint)
     return all_views[selected]
 
 

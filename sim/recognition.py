@@ -37,7 +37,8 @@ class ObjectRecognitionEnv(gym.Env):
 
     Observation Space
         ``Box(0, 255, (H, W, 3), uint8)``: one view of one class. The step
-        that ends the episode returns the same image again.
+        that ends the episode returns the same image again. ``info`` carries
+        the true ``label`` and the ``view`` shown.
 
     Rewards
         ``reward_matrix[label, action]``: +1 for the right label, -1 for any
@@ -50,13 +51,16 @@ class ObjectRecognitionEnv(gym.Env):
 
     Episode End
         Always terminated after one step. ``SaccadeTree/ObjectRecognition-v0``
-        is registered with ``max_episode_steps=1``.
+        is registered with ``max_episode_steps=1``, so through
+        ``gymnasium.make`` the step is also ``truncated``; read ``terminated``
+        (no bootstrap). A second step raises ``RuntimeError`` until :meth:`reset`.
 
     Arguments
         image_source : {"objects", "coil", "scenes"}, optional
             ``"objects"`` (default): the project's generated objects 0..``n_objects``-1,
             128 x 128, turntable ``views``. ``"coil"``: the same from a local
-            COIL-100 folder ``coil_dir``. ``"scenes"``: the first ``n_scenes``
+            COIL-100 folder ``coil_dir`` (class k is ``obj{k+1}``, view v at
+            ``5 * v`` degrees). ``"scenes"``: the first ``n_scenes`` (at most 16)
             natural scenes of :func:`sim.scenes.list_scenes`, 640 x 480, each
             with ``n_views`` random translated, scaled and rotated views.
         n_objects : int, default 100
@@ -228,4 +232,4 @@ def _validated_class_images(images: Any) -> np.ndarray:
             "images must be uint8 RGB of shape (n_classes >= 2, n_views, H, W, 3), "
             f"got {array.dtype} {array.shape}"
         )
-    return array
+    return array.copy()  # the caller's array may change later

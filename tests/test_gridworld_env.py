@@ -242,10 +242,17 @@ def test_scenes_give_several_transformed_views_per_cell():
 def test_generated_objects_are_the_default_source():
     from sim.objects import object_image
 
-    env = VisualGridworldEnv(2, obstacles=(), goal=4)
+    env = gymnasium.make("SaccadeTree/VisualGridworld-v0", size=2, obstacles=(), goal=4)
+    assert env.spec.max_episode_steps == 100
     assert env.observation_space.shape == (128, 128, 3)
-    for cell, index in env.cell_to_image_index.items():
-        np.testing.assert_array_equal(env.cell_image(cell), object_image(index))
+    world = env.unwrapped
+    assert len(set(world.cell_to_image_index.values())) == 4
+    for cell, index in world.cell_to_image_index.items():
+        np.testing.assert_array_equal(world.cell_image(cell), object_image(index))
+    observation, info = env.reset(seed=0)
+    np.testing.assert_array_equal(
+        observation, object_image(world.cell_to_image_index[info["cell"]])
+    )
 
 
 def test_registered_env_is_time_limited_to_100_steps():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 
+import cv2
 import gymnasium
 import numpy as np
 import pytest
@@ -107,6 +108,20 @@ def test_generated_objects_are_the_default_source():
         np.testing.assert_array_equal(env.class_images(label)[1], object_image(label, view=18))
 
 
+def test_coil_folder_objects_and_angles(tmp_path):
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, (3, 2, 128, 128, 3), dtype=np.uint8)
+    for index in range(3):
+        for view, angle in enumerate((0, 10)):  # views 0 and 2 at 5 degrees a view
+            bgr = cv2.cvtColor(images[index, view], cv2.COLOR_RGB2BGR)
+            assert cv2.imwrite(str(tmp_path / f"obj{index + 1}__{angle}.png"), bgr)
+    env = ObjectRecognitionEnv(image_source="coil", coil_dir=tmp_path, n_objects=3, views=(0, 2))
+    for label in range(3):
+        np.testing.assert_array_equal(env.class_images(label), images[label])
+    with pytest.raises(FileNotFoundError, match="obj4__0.png"):
+        ObjectRecognitionEnv(image_source="coil", coil_dir=tmp_path, n_objects=4)
+
+
 def test_scenes_give_transformed_views_of_each_class():
     env = ObjectRecognitionEnv(image_source="scenes", n_scenes=2, n_views=3, image_seed=5)
     assert (env.n_classes, env.n_views, env.observation_space.shape) == (2, 3, (480, 640, 3))
@@ -142,6 +157,10 @@ def test_render_frames_the_answer():
         ({"n_objects": 2, "views": ()}, "views must name at least one"),
         ({"n_objects": 2, "views": (72,)}, "72"),
         ({"image_source": "scenes", "n_scenes": 0}, "n_scenes must be an int"),
+        (
+            {"image_source": "scenes", "n_scenes": 17},
+            "n_scenes=17 but image_source='scenes' has only 16",
+        ),
         ({"image_source": "scenes", "n_scenes": 2, "n_views": 0}, "n_views must be a positive"),
         ({"render_mode": "human"}, "render_mode must be one of"),
     ],

@@ -1,0 +1,101 @@
+#!/usr/bin/env python
+"""Greedy rollouts of a trained e-puck model from seeded start poses, beside a random policy.
+
+    python scripts/eval_epuck.py --model runs/epuck/model.json --starts 50 --seed 1000 --summary eval.json
+
+Reports ``success_rate`` (goal reached), ``collision_rate`` (obstacle or wall
+hit), ``mean_steps_to_goal`` (over successful episodes) and the same figures
+for a uniformly random policy from the same starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from learner import SaccadeTreeAgent  # noqa: E402
+from learner.evaluation import greedy_rollout  # noqa: E402
+
+
+class RandomPolicy:
+    """Uniformly random actions: the baseline beside the learned policy."""
+
+    def __init__(self, n_actions: int, seed: int):
+        self.n_actions, self.rng = n_actions, np.random.default_rng(seed)
+
+    def begin_episode(self):
+        pass
+
+    def act(self, observation) -> int:
+        return int(self.rng.integers(self.n_actions))
+
+
+def make_env(max_episode_steps: int = 100, **env_kwargs):
+    from gymnasium.wrappers import TimeLimit
+
+    from sim.epuck import EpuckServoEnv
+
+    return TimeLimit(EpuckServoEnv(**env_kwargs), max_episode_steps=max_episode_steps)
+
+
+def rates(policy, env, starts: int, seed: int) -> dict:
+    """Greedy rollouts of ``policy`` from ``starts`` poses seeded ``seed, seed+1, ...``."""
+    rollouts = [greedy_rollout(policy, env, seed=seed + i, max_steps=10_000) for i in range(starts)]
+    steps = [r.steps for r in rollouts if r.success]
+    return {
+        "success_rate": sum(r.success for r in rollouts) / starts,
+        "collision_rate": sum(r.collision for r in rollouts) / starts,
+        "timeout_rate": sum(not (r.success or r.collision) for r in rollouts) / starts,
+        "mean_steps_to_goal": float(np.mean(steps)) if steps else None,
+        "mean_return": float(np.mean([r.episode_return for r in rollouts])),
+    }
+
+
+def evaluate(agent, starts: int, seed: int, env=None) -> dict:
+    env = env or make_env()
+    learned = rates(agent, env, starts, seed)
+    random = rates(RandomPolicy(env.action_space.n, seed), env, starts, seed)
+    return {**learned, "starts": starts, "seed": seed, "random": random}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--model", type=Path, required=True, help="model.json written by train_epuck.py"
+    )
+    parser.add_argument(
+        "--starts", type=int, default=50, help="number of seeded start poses (default: 50)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=1000, help="seed of the first start pose (default: 1000)"
+    )
+    parser.add_argument("--summary", type=Path, default=None, help="write the figures as JSON here")
+    args = parser.parse_args(argv)
+    if args.starts < 1:
+        raise SystemExit(f"error: --starts must be >= 1, got {args.starts}")
+    try:
+        agent = SaccadeTreeAgent.load(args.model)
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(f"error: {error}") from error
+    result = evaluate(agent, args.starts, args.seed)
+    print(
+        f"learned: success {result['success_rate']:.0%}  collision {result['collision_rate']:.0%}  "
+        f"steps to goal {result['mean_steps_to_goal']}\n"
+        f"random:  success {result['random']['success_rate']:.0%}  collision {result['random']['collision_rate']:.0%}"
+    )
+    if args.summary:
+        args.summary.parent.mkdir(parents=True, exist_ok=True)
+        args.summary.write_text(json.dumps(result, indent=2))
+    return result
+
+
+if __name__ == "__main__":
+    main()

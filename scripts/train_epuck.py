@@ -1,0 +1,217 @@
+#!/usr/bin/env python
+"""The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
+
+Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
+learns on 2 cores in about 30 minutes, then evaluates the greedy policy from 50
+held-out start poses beside a random policy. The run folder holds config.json,
+checkpoint.json (after every iteration), model.json, summary.json, tree.png,
+scanpaths.png, learning_curve.png and log.mcap.
+
+    python scripts/train_epuck.py                          # defaults
+    python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
+    python scripts/train_epuck.py --max-episodes 4 --max-iterations 2 --eval-starts 3   # CI-sized
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import runkit  # noqa: E402
+from eval_epuck import evaluate, make_env  # noqa: E402
+from plots import draw_tree, plot_learning_curve  # noqa: E402
+
+from learner import AgentConfig, SaccadeTreeAgent  # noqa: E402
+from sim.arena import arena_description  # noqa: E402
+from sim.epuck import ACTION_NAMES  # noqa: E402
+
+#: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
+EPUCK_AGENT_DEFAULTS = {
+    "radius": 10,
+    "n_candidates": 8,
+    "n_codewords": 8,
+    "history_depth": 1,
+    "max_episodes": 40,
+    "max_iterations": 20,
+    "learning_rate": 0.3,
+    "epsilon": 0.1,
+    "mem_threshold": 20,
+    "aliasing_threshold": 0.01,
+    "settle_tolerance": 0.05,
+    "max_settle_phases": 3,
+    "codebook_images": 60,
+    "cache_size": 0,  # camera images never recur exactly: hashing them would be wasted work
+}
+
+
+@dataclass(frozen=True)
+class EpuckTask:
+    """The servoing task (sim/epuck.py)."""
+
+    max_episode_steps: int = 100
+    """Decisions per episode before it is cut off."""
+    turn_angle_deg: float = 30.0
+    """Yaw change of a turn macro-step, degrees."""
+    forward_distance: float = 0.05
+    """Travel of a forward macro-step, metres."""
+    eval_starts: int = 50
+    """Held-out start poses for the final greedy evaluation."""
+    eval_seed: int = 1000
+    """Seed of the first held-out start pose (training never uses these seeds)."""
+
+    def make_env(self):
+        return make_env(
+            self.max_episode_steps,
+            turn_angle=math.radians(self.turn_angle_deg),
+            forward_distance=self.forward_distance,
+        )
+
+
+def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -> Path:
+    """Camera images from random poses with the scanpath the agent took drawn on them."""
+    tiles = []
+    for index in range(n_images):
+        observation, _ = env.reset(seed=seed + index)
+        agent.begin_episode()
+        traversal, action = agent.decide(observation)
+        image = cv2.cvtColor(observation["image"], cv2.COLOR_RGB2BGR)
+        points = traversal.scanpath
+        for i, (x, y) in enumerate(points):
+            cv2.circle(image, (x, y), agent.config.radius, (0, 255, 255), 1)
+            cv2.putText(
+                image,
+                str(traversal.words[i]),
+                (x + 4, y - 4),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.35,
+                (0, 255, 255),
+                1,
+            )
+        if len(points) > 1:
+            cv2.polylines(image, [np.array(points, np.int32)], False, (0, 200, 255), 1)
+        label = f"state {traversal.leaf}: {agent.action_names_[action]}"
+        cv2.putText(image, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        tiles.append(image)
+    rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles), 3)]
+    cv2.imwrite(str(path), np.vstack(rows))
+    return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    runkit.add_dataclass_arguments(parser, EpuckTask, title="task")
+    runkit.add_dataclass_arguments(
+        parser, AgentConfig, defaults=EPUCK_AGENT_DEFAULTS, title="agent (e-puck defaults)"
+    )
+    runkit.add_run_arguments(parser)
+    parser.add_argument(
+        "--resume", action="store_true", help="continue from <out>/checkpoint.json (needs --out)"
+    )
+    return parser
+
+
+def main(argv=None) -> dict:
+    args = build_parser().parse_args(argv)
+    if args.resume and args.out is None:
+        raise SystemExit("error: --resume needs --out, the run folder to continue")
+    try:
+        task = runkit.dataclass_from_args(EpuckTask, args)
+        config = runkit.agent_config(args)
+    except ValueError as error:
+        raise SystemExit(f"error: {error}") from error
+    run = runkit.RunFolder(args.out, "epuck")
+    checkpoint = run.file("checkpoint.json")
+    env = task.make_env()
+    if args.resume:
+        if not checkpoint.exists():
+            raise SystemExit(f"error: nothing to resume: {checkpoint} does not exist")
+        try:
+            agent = SaccadeTreeAgent.load(checkpoint)
+        except ValueError as error:
+            raise SystemExit(f"error: {error}") from error
+        previous = json.loads(run.file("config.json").read_text())
+        elapsed_before = float(previous.get("elapsed_seconds", 0.0))
+        print(
+            f"resuming from {checkpoint}: {agent.tree_.n_leaves} states, {len(agent.curve_)} phases done"
+        )
+    else:
+        agent = SaccadeTreeAgent(config)
+        elapsed_before = 0.0
+    everything = {"task": asdict(task), "agent": agent.config.to_dict()}
+    run.write_json("config.json", everything)
+    recorder = runkit.make_recorder(
+        args,
+        run,
+        {**asdict(task), **agent.config.to_dict()},
+        arena=arena_description(),
+        action_names=ACTION_NAMES,
+        resume=args.resume,
+    )
+    started = time.perf_counter()
+
+    def save_checkpoint(learning_agent):
+        learning_agent.save(checkpoint)
+        run.write_json(
+            "config.json",
+            {**everything, "elapsed_seconds": elapsed_before + time.perf_counter() - started},
+        )
+        if recorder is not None:
+            recorder.flush()
+
+    try:
+        agent.learn(
+            env,
+            callbacks=[recorder] if recorder else [],
+            progress=not args.quiet,
+            resume=args.resume,
+            on_iteration=save_checkpoint,
+        )
+    finally:
+        if recorder is not None:
+            recorder.close()
+    training_seconds = elapsed_before + time.perf_counter() - started
+    agent.save(run.file("model.json"))
+    agent.save(checkpoint)
+    evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env)
+    decisions = sum(r["steps"] for r in agent.curve_)
+    summary = {
+        **agent.summary(),
+        "success_rate": evaluation["success_rate"],
+        "collision_rate": evaluation["collision_rate"],
+        "mean_steps_to_goal": evaluation["mean_steps_to_goal"],
+        "random_success_rate": evaluation["random"]["success_rate"],
+        "random_collision_rate": evaluation["random"]["collision_rate"],
+        "eval_starts": task.eval_starts,
+        "eval_seed": task.eval_seed,
+        "training_seconds": training_seconds,
+        "wall_seconds": training_seconds,
+        "decisions": decisions,
+        "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
+        "seed": agent.config.seed,
+    }
+    draw_tree(agent, run.file("tree.png"))
+    scanpath_picture(agent, env, run.file("scanpaths.png"))
+    plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+    runkit.write_summary(args, run, summary)
+    print(
+        f"states={summary['n_states']} depth={summary['avg_depth']:.2f} phases={summary['phases']} "
+        f"success={summary['success_rate']:.0%} (random {summary['random_success_rate']:.0%}) "
+        f"training={training_seconds / 60:.1f} min"
+    )
+    print(f"run folder: {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()
