@@ -16,8 +16,8 @@ a full-image pass (section IV).
 
 from __future__ import annotations
 
-import hashlib
 import time
+import zlib
 from collections import OrderedDict
 
 import cv2
@@ -89,12 +89,16 @@ class FoaExtractor:
         self.cache_hits = 0
 
     @staticmethod
-    def image_key(image: np.ndarray) -> bytes:
-        """A digest of the image's content, the cache's key."""
-        digest = hashlib.blake2b(digest_size=16)
-        digest.update(str(image.shape).encode())
-        digest.update(np.ascontiguousarray(image).data)
-        return digest.digest()
+    def image_key(image: np.ndarray) -> tuple:
+        """The cache's key for the image's content: its shape and two independent checksums.
+
+        Python's keyed 64-bit ``hash`` of the bytes (SipHash, with a random key per
+        process) and CRC-32: two different images share a key with probability
+        about 2^-96, and the pair costs about a quarter of a BLAKE2b digest, which
+        was the largest single cost of ``learn()`` on the gridworld (docs/performance.md).
+        """
+        data = image.tobytes()
+        return image.shape, hash(data), zlib.crc32(data)
 
     def check_image(self, image: np.ndarray) -> None:
         """Raise ``ValueError`` naming the problem when ``image`` cannot be read."""
@@ -107,7 +111,7 @@ class FoaExtractor:
             raise ValueError(f"images must be H x W or H x W x 3, got shape {image.shape}")
         valid_centre_ranges(image.shape[1], image.shape[0], self.radius)
 
-    def word(self, image: np.ndarray, x: int, y: int, key: bytes | None = None) -> int:
+    def word(self, image: np.ndarray, x: int, y: int, key: tuple | None = None) -> int:
         """The codeword at the FOA centred at ``(x, y)`` of ``image`` (EMPTY if no keypoint)."""
         if self.cache_size and key is not None:
             cached = self._cache.get((key, x, y))
@@ -121,7 +125,7 @@ class FoaExtractor:
             self._remember((key, x, y), word)
         return word
 
-    def bag_of_words(self, image: np.ndarray, key: bytes | None = None) -> frozenset[int]:
+    def bag_of_words(self, image: np.ndarray, key: tuple | None = None) -> frozenset[int]:
         """Every codeword that occurs anywhere in ``image``: a full-image SIFT pass.
 
         This is the RLVC baseline's perception (:mod:`learner.rlvc`), counted in

@@ -21,11 +21,11 @@ class Percept:
         self.extractor = extractor
         self.history = history
         self._words: dict[tuple[int, int], int] = {}
-        self._key: bytes | None = None
+        self._key: tuple | None = None
         self._bag: frozenset[int] | None = None
 
     @property
-    def key(self) -> bytes | None:
+    def key(self) -> tuple | None:
         if self._key is None and self.extractor.cache_size:
             self._key = self.extractor.image_key(self.image)
         return self._key

@@ -34,7 +34,8 @@ CAMERA_FRAME = "camera"
 
 #: Name of the MCAP metadata record holding the run's configuration.
 CONFIG_METADATA = "config"
-#: Name of the MCAP metadata record describing the recording itself (log_every, n_codewords, actions).
+#: Name of the MCAP metadata record describing the recording itself
+#: (log_every, n_codewords, action_names).
 RECORDING_METADATA = "recording"
 
 #: Foxglove image annotations put the origin at the top-left *corner* of the
@@ -96,7 +97,8 @@ JSON_SCHEMAS: dict[str, dict] = {
     ),
     TREE_TOPIC: {
         "title": "saccade_tree.Tree",
-        "description": "The tree's JSON form (SaccadeTree.to_dict()) after a refinement or pruning.",
+        "description": "The tree's JSON form (SaccadeTree.to_dict()) after a refinement or "
+        "pruning.",
         "type": "object",
     },
     PHASE_TOPIC: _object_schema(

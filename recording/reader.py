@@ -52,14 +52,16 @@ class RunLog(dict):
         self.complete = complete
 
     def messages(self, topic: str) -> list[Any]:
-        """The decoded messages of ``topic`` without their times (empty when the topic is absent)."""
+        """The decoded messages of ``topic`` without their times (empty if the topic is absent)."""
         return [logged.message for logged in self.get(topic, ())]
 
 
 class JsonDecoderFactory(DecoderFactory):
-    """Decodes JSON-encoded channels (the SDK's ``foxglove.Channel`` with a JSON schema) to dicts."""
+    """Decodes JSON channels (the SDK's ``foxglove.Channel`` with a JSON schema) to dicts."""
 
-    def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
+    def decoder_for(
+        self, message_encoding: str, schema: Schema | None
+    ) -> Callable[[bytes], Any] | None:
         if message_encoding != "json":
             return None
         return json.loads

@@ -17,17 +17,20 @@ while the learner goes on; everything else is logged at once. Chunks are LZ4-
 compressed: the images are JPEG already, and zstd would spend more time to
 gain little. ``benchmarks/recording_overhead.py`` measures the cost.
 
-Robustness: the writer is flushed (the open chunk finished and written to the
-file) at every episode end and phase end, so a run killed even with SIGKILL
-leaves a file from which every flushed episode reads back (its pending images
-are written before the flush); only the episode in progress may be lost. Such a file has no footer: :func:`recording.read_run`
-reads it anyway, and ``pymcap-cli recover RUN.mcap FIXED.mcap`` rewrites it as a
-complete file. Use the recorder as a context manager (or call :meth:`close`
-in ``finally``) so that a normal exit or an exception writes the footer.
+Robustness: the writer is flushed (the pending images logged, the open chunk
+finished and written to the file) at every episode end and phase end, so a run
+killed even with SIGKILL leaves a file from which every flushed episode reads
+back; only the episode in progress may be lost. Such a file has no footer:
+:func:`recording.read_run` reads it anyway, and
+``pymcap-cli recover RUN.mcap FIXED.mcap`` rewrites it as a complete file. Use
+the recorder as a context manager (or call :meth:`close` in ``finally``) so
+that a normal exit or an exception writes the footer; a recorder left open is
+closed at interpreter exit.
 """
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import json
 import math
@@ -148,7 +151,10 @@ class McapRecorder(Callback):
     background thread, so ``/camera/image`` messages may sit later in the
     file than the other messages of their step; their ``log_time`` is the
     step's all the same, and readers order by it. An error in that thread is
-    raised by the next call of the recorder. Numpy values are cast to
+    raised by the next call of the recorder. The thread reads the step's
+    image after ``on_step`` returns, so the image must not be changed
+    afterwards (Gymnasium environments return new arrays at every step).
+    Numpy values are cast to
     Python types and NaN/inf become JSON ``null``. Tuples in a tree become
     JSON arrays, so the tree read back equals ``json.loads(json.dumps(tree))``.
     """
@@ -165,7 +171,11 @@ class McapRecorder(Callback):
         jpeg_quality: int = 80,
         allow_overwrite: bool = False,
     ) -> None:
-        if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer) or log_every < 0:
+        if (
+            isinstance(log_every, bool)
+            or not isinstance(log_every, int | np.integer)
+            or log_every < 0
+        ):
             raise ValueError(
                 f"log_every must be an int >= 0 (0 records metrics only), got {log_every!r}"
             )
@@ -175,7 +185,8 @@ class McapRecorder(Callback):
         if n_codewords is None and config.get("n_codewords") is not None:
             n_codewords = config["n_codewords"]
         if n_codewords is not None and (
-            isinstance(n_codewords, bool) or not isinstance(n_codewords, int | np.integer)
+            isinstance(n_codewords, bool)
+            or not isinstance(n_codewords, int | np.integer)
             or n_codewords < 1
         ):
             raise ValueError(f"n_codewords must be a positive int or None, got {n_codewords!r}")
@@ -228,6 +239,8 @@ class McapRecorder(Callback):
                 target=self._encode_images, name=f"jpeg encoder of {self.path.name}", daemon=True
             )
             self._encoder.start()
+            # A recorder never closed (a script without ``with``) still gets its footer at exit.
+            atexit.register(self.close)
         except BaseException:
             self.close()
             raise
@@ -254,6 +267,7 @@ class McapRecorder(Callback):
         if self._closed:
             return
         self._closed = True
+        atexit.unregister(self.close)
         try:
             if self._encoder is not None:
                 self._pending.put(None)
@@ -275,7 +289,8 @@ class McapRecorder(Callback):
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(
-                f"the recorder of {str(self.path)!r} is closed; create a new McapRecorder to record more"
+                f"the recorder of {str(self.path)!r} is closed; "
+                "create a new McapRecorder to record more"
             )
         self._raise_encoder_error()
 
@@ -295,7 +310,9 @@ class McapRecorder(Callback):
                     time_ns, stamp, image = item
                     self._image.log(
                         CompressedImage(
-                            timestamp=stamp, frame_id=CAMERA_FRAME, data=self._jpeg(image),
+                            timestamp=stamp,
+                            frame_id=CAMERA_FRAME,
+                            data=self._jpeg(image),
                             format="jpeg",
                         ),
                         log_time=time_ns,
@@ -329,26 +346,27 @@ class McapRecorder(Callback):
             self._tf.log(_robot_transform(pose, stamp), log_time=time_ns)
         ir = event.info.get("ir")
         if ir is not None:
-            self._log_json(IR_TOPIC, {"values": [float(v) for v in np.ravel(ir)]}, time_ns)
+            self._log_json(IR_TOPIC, {"values": [_finite(v) for v in np.ravel(ir)]}, time_ns)
 
         action_name = event.action_name
         if not action_name and self.action_names is not None:
             action_name = self.action_names[int(event.action)]
+        # Cast field by field: this runs at every step, the generic _json_safe is slower.
         step = {
-            "episode": event.episode,
-            "step": event.step,
-            "phase": event.phase,
-            "phase_kind": event.phase_kind,
-            "state": event.state,
-            "action": event.action,
-            "action_name": action_name,
-            "reward": event.reward,
-            "td_error": event.td_error,
-            "terminated": event.terminated,
-            "truncated": event.truncated,
+            "episode": int(event.episode),
+            "step": int(event.step),
+            "phase": int(event.phase),
+            "phase_kind": str(event.phase_kind),
+            "state": int(event.state),
+            "action": int(event.action),
+            "action_name": str(action_name),
+            "reward": _finite(event.reward),
+            "td_error": _finite(event.td_error),
+            "terminated": bool(event.terminated),
+            "truncated": bool(event.truncated),
         }
         if "cell" in event.info:
-            step["cell"] = event.info["cell"]
+            step["cell"] = _json_safe(event.info["cell"])
         self._log_json(STEP_TOPIC, step, time_ns)
 
     def on_episode_end(self, event: EpisodeEvent) -> None:
@@ -356,14 +374,16 @@ class McapRecorder(Callback):
         self._check_open()
         self._log_json(
             EPISODE_TOPIC,
-            {
-                "episode": event.episode,
-                "phase": event.phase,
-                "phase_kind": event.phase_kind,
-                "steps": event.steps,
-                "return": event.episode_return,
-                "success": event.success,
-            },
+            _json_safe(
+                {
+                    "episode": event.episode,
+                    "phase": event.phase,
+                    "phase_kind": event.phase_kind,
+                    "steps": event.steps,
+                    "return": event.episode_return,
+                    "success": event.success,
+                }
+            ),
             int(event.time_ns),
         )
         self.flush()
@@ -372,32 +392,37 @@ class McapRecorder(Callback):
         """Log the tree's JSON form as the message itself (not wrapped)."""
         self._check_open()
         if not isinstance(tree, Mapping):
-            raise TypeError(f"tree must be the dict of SaccadeTree.to_dict(), got {type(tree).__name__}")
-        self._log_json(TREE_TOPIC, tree, int(time_ns))
+            raise TypeError(
+                f"tree must be the dict of SaccadeTree.to_dict(), got {type(tree).__name__}"
+            )
+        self._log_json(TREE_TOPIC, _json_safe(tree), int(time_ns))
 
     def on_phase_end(self, event: PhaseEvent) -> None:
         """Log the phase's measures (SPEC.md 5), then flush."""
         self._check_open()
         self._log_json(
             PHASE_TOPIC,
-            {
-                "phase": event.phase,
-                "phase_kind": event.phase_kind,
-                "n_states": event.n_states,
-                "avg_depth": event.avg_depth,
-                "mean_return": event.mean_return,
-                "success_rate": event.success_rate,
-                "n_aliased": event.n_aliased,
-                "n_splits": event.n_splits,
-            },
+            _json_safe(
+                {
+                    "phase": event.phase,
+                    "phase_kind": event.phase_kind,
+                    "n_states": event.n_states,
+                    "avg_depth": event.avg_depth,
+                    "mean_return": event.mean_return,
+                    "success_rate": event.success_rate,
+                    "n_aliased": event.n_aliased,
+                    "n_splits": event.n_splits,
+                }
+            ),
             int(event.time_ns),
         )
         self.flush()
 
     # ------------------------------------------------------------ messages
 
-    def _log_json(self, topic: str, message: Mapping[str, Any], time_ns: int) -> None:
-        data = json.dumps(_json_safe(message), allow_nan=False, separators=(",", ":"))
+    def _log_json(self, topic: str, message: dict, time_ns: int) -> None:
+        """Log a message already made of plain JSON values (see :func:`_json_safe`)."""
+        data = json.dumps(message, allow_nan=False, separators=(",", ":"))
         self._json[topic].log(data.encode("utf-8"), log_time=time_ns)
 
     def _jpeg(self, image: np.ndarray) -> bytes:
@@ -429,15 +454,21 @@ class McapRecorder(Callback):
         centres = [Point2(x=x, y=y) for x, y in xy]
         circles = [
             CircleAnnotation(
-                timestamp=stamp, position=centre, diameter=2.0 * radius, thickness=2.0,
+                timestamp=stamp,
+                position=centre,
+                diameter=2.0 * radius,
+                thickness=2.0,
                 outline_color=_FOA_COLOR,
             )
             for centre in centres
         ]
         # Always sent, even for a single FOA, so the overlay never keeps a stale path.
         scanpath = PointsAnnotation(
-            timestamp=stamp, type=PointsAnnotationType.LineStrip, points=centres,
-            outline_color=_SCANPATH_COLOR, thickness=1.5,
+            timestamp=stamp,
+            type=PointsAnnotationType.LineStrip,
+            points=centres,
+            outline_color=_SCANPATH_COLOR,
+            thickness=1.5,
         )
         texts = [
             TextAnnotation(
@@ -484,7 +515,9 @@ class McapRecorder(Callback):
 
 def _checked_image(image: Any) -> np.ndarray:
     image = np.asarray(image)
-    if image.dtype != np.uint8 or not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+    if image.dtype != np.uint8 or not (
+        image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)
+    ):
         raise ValueError(
             f"step images must be uint8 H x W x 3 (RGB) or H x W, got {image.dtype} {image.shape}"
         )
@@ -524,9 +557,7 @@ def _validated_arena_entity(entity: Any, index: int) -> dict:
         )
     for key, length in (("position", 3), ("size", 3), ("rgba", 4)):
         if len(entity[key]) != length:
-            raise ValueError(
-                f"arena[{index}][{key!r}] needs {length} numbers, got {entity[key]!r}"
-            )
+            raise ValueError(f"arena[{index}][{key!r}] needs {length} numbers, got {entity[key]!r}")
     size = [float(v) for v in entity["size"]]
     if any(v < 0 for v in size):
         raise ValueError(f"arena[{index}]['size'] must be full extents >= 0 (m), got {size!r}")
@@ -551,7 +582,9 @@ def _arena_entity(entity: dict, stamp: Timestamp) -> SceneEntity:
         id=entity["name"],
         cubes=[
             CubePrimitive(
-                pose=Pose(position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(entity["yaw"])),
+                pose=Pose(
+                    position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(entity["yaw"])
+                ),
                 size=Vector3(x=size_x, y=size_y, z=size_z),
                 color=Color(r=r, g=g, b=b, a=a),
             )
@@ -566,7 +599,9 @@ def _config_dict(config: Any) -> dict:
         return dataclasses.asdict(config)
     if isinstance(config, Mapping):
         return dict(config)
-    raise TypeError(f"config must be a dict, a dataclass instance or None, got {type(config).__name__}")
+    raise TypeError(
+        f"config must be a dict, a dataclass instance or None, got {type(config).__name__}"
+    )
 
 
 def _metadata_value(value: Any) -> str:
@@ -574,6 +609,11 @@ def _metadata_value(value: Any) -> str:
     if isinstance(value, str):
         return value
     return json.dumps(_json_safe(value), allow_nan=False)
+
+
+def _finite(value: Any) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 def _json_safe(value: Any) -> Any:

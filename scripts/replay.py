@@ -52,8 +52,9 @@ def summarize(run: RunLog, path: Path) -> str:
     if returns:
         tenth = max(1, len(returns) // 10)
         lines.append(
-            f"returns: mean {np.mean(returns):.3f}, first {tenth} mean {np.mean(returns[:tenth]):.3f}, "
-            f"last {tenth} mean {np.mean(returns[-tenth:]):.3f}; "
+            f"returns: mean {np.mean(returns):.3f}; "
+            f"first {tenth} episodes {np.mean(returns[:tenth]):.3f}, "
+            f"last {tenth} episodes {np.mean(returns[-tenth:]):.3f}; "
             f"successes {sum(e['success'] for e in episodes)}/{len(episodes)}"
         )
     phases = run.messages(PHASE_TOPIC)
@@ -67,7 +68,8 @@ def summarize(run: RunLog, path: Path) -> str:
             lines.append(
                 f"{phase['phase']:>5}  {phase['phase_kind']:<11} {phase['n_states']:>6} "
                 f"{phase['avg_depth']:>6.2f} {_number(phase['mean_return']):>8} "
-                f"{_number(phase['success_rate']):>7} {phase['n_aliased']:>7} {phase['n_splits']:>6}"
+                f"{_number(phase['success_rate']):>7} {phase['n_aliased']:>7} "
+                f"{phase['n_splits']:>6}"
             )
     return "\n".join(lines)
 
@@ -81,7 +83,8 @@ def _bgr(color) -> tuple[int, int, int]:
 
 
 def _pixel(point, scale: int) -> tuple[int, int]:
-    # Annotation positions have their origin at the corner of pixel (0, 0); cv2 draws at pixel indices.
+    # Annotation positions have their origin at the corner of pixel (0, 0);
+    # cv2 draws at pixel indices.
     return (
         round((point.x - PIXEL_CENTRE_OFFSET) * scale),
         round((point.y - PIXEL_CENTRE_OFFSET) * scale),
@@ -89,10 +92,12 @@ def _pixel(point, scale: int) -> tuple[int, int]:
 
 
 def draw_frame(image_bgr: np.ndarray, annotations, step: dict | None, scale: int) -> np.ndarray:
-    """The image scaled by ``scale`` with the annotations of ``/camera/foa`` and the step drawn on it."""
-    frame = cv2.resize(
-        image_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST
-    ) if scale != 1 else image_bgr.copy()
+    """The image scaled by ``scale``, with the ``/camera/foa`` annotations and the step drawn."""
+    frame = (
+        cv2.resize(image_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        if scale != 1
+        else image_bgr.copy()
+    )
     if annotations is not None:
         for path in annotations.points:
             points = np.array([_pixel(p, scale) for p in path.points], np.int32)
@@ -100,11 +105,25 @@ def draw_frame(image_bgr: np.ndarray, annotations, step: dict | None, scale: int
                 cv2.polylines(frame, [points], False, _bgr(path.outline_color), 1, cv2.LINE_AA)
         for circle in annotations.circles:
             radius = round(circle.diameter / 2 * scale)
-            cv2.circle(frame, _pixel(circle.position, scale), radius,
-                       _bgr(circle.outline_color), 1, cv2.LINE_AA)
+            cv2.circle(
+                frame,
+                _pixel(circle.position, scale),
+                radius,
+                _bgr(circle.outline_color),
+                1,
+                cv2.LINE_AA,
+            )
         for text in annotations.texts:
-            cv2.putText(frame, text.text, _pixel(text.position, scale), cv2.FONT_HERSHEY_SIMPLEX,
-                        0.35 * scale, _bgr(text.text_color), 1, cv2.LINE_AA)
+            cv2.putText(
+                frame,
+                text.text,
+                _pixel(text.position, scale),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.35 * scale,
+                _bgr(text.text_color),
+                1,
+                cv2.LINE_AA,
+            )
     if step is not None:
         caption = (
             f"ep {step['episode']} step {step['step']}  s={step['state']}  "
@@ -112,8 +131,16 @@ def draw_frame(image_bgr: np.ndarray, annotations, step: dict | None, scale: int
         )
         height = frame.shape[0]
         cv2.rectangle(frame, (0, height - 16), (frame.shape[1], height), (0, 0, 0), -1)
-        cv2.putText(frame, caption, (3, height - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.38,
-                    (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(
+            frame,
+            caption,
+            (3, height - 4),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.38,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
     return frame
 
 
@@ -137,7 +164,7 @@ def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.Vid
 
 
 def render_video(run: RunLog, path: Path, fps: float, scale: int) -> tuple[Path, int]:
-    """Write every recorded image with its scanpath; returns the file written and the frame count."""
+    """Write every recorded image with its scanpath; return the file written and frame count."""
     images = run.get(IMAGE_TOPIC, [])
     if not images:
         raise ValueError(
@@ -170,13 +197,25 @@ def main(argv: list[str] | None = None) -> int:
         description="Summarise a recorded Saccade-Tree run (.mcap) and optionally render "
         "its decisions with their scanpaths as a video.",
     )
-    parser.add_argument("run", type=Path, metavar="RUN.mcap", help="run log written by McapRecorder")
-    parser.add_argument("--video", type=Path, metavar="OUT.mp4",
-                        help="render the recorded images with their FOAs to this video "
-                        "(mp4v; falls back to Motion-JPEG .avi when mp4 cannot be written)")
-    parser.add_argument("--fps", type=float, default=4.0, help="video frames per second (default: 4)")
-    parser.add_argument("--scale", type=int, default=2,
-                        help="enlarge images by this whole factor in the video (default: 2)")
+    parser.add_argument(
+        "run", type=Path, metavar="RUN.mcap", help="run log written by McapRecorder"
+    )
+    parser.add_argument(
+        "--video",
+        type=Path,
+        metavar="OUT.mp4",
+        help="render the recorded images with their FOAs to this video "
+        "(mp4v; falls back to Motion-JPEG .avi when mp4 cannot be written)",
+    )
+    parser.add_argument(
+        "--fps", type=float, default=4.0, help="video frames per second (default: 4)"
+    )
+    parser.add_argument(
+        "--scale",
+        type=int,
+        default=2,
+        help="enlarge images by this whole factor in the video (default: 2)",
+    )
     args = parser.parse_args(argv)
     if not args.run.is_file():
         parser.error(f"no run log at {args.run}")

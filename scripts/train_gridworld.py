@@ -27,6 +27,10 @@ from plots import draw_tree, plot_learning_curve  # noqa: E402
 
 from learner import AgentConfig, RLVCAgent, SaccadeTreeAgent  # noqa: E402
 from learner.evaluation import policy_optimality  # noqa: E402
+from learner.measures import (  # noqa: E402
+    agent_state_reduction_index,
+    perception_cost_per_decision,
+)
 from sim.gridworld import VisualGridworldEnv  # noqa: E402
 
 METHODS = {"saccade-tree": SaccadeTreeAgent, "rlvc": RLVCAgent}
@@ -86,6 +90,63 @@ def cell_labels(agent, env) -> dict[int, str]:
     return {leaf: ",".join(map(str, cells)) for leaf, cells in found.items()}
 
 
+def learn(task: GridworldTask, config: AgentConfig, callbacks=(), progress=False):
+    """Build the task's env and agent and run Table I; return ``(agent, env, wall_seconds)``."""
+    if task.method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}, got {task.method!r}")
+    env = task.make_env()
+    agent = METHODS[task.method](config)
+    started = time.perf_counter()
+    agent.learn(env, callbacks=callbacks, progress=progress)
+    return agent, env, time.perf_counter() - started
+
+
+def cell_classes(env) -> list[list]:
+    """Every view of every free non-goal cell: the classes of the SRI (eq. 9) on the grid."""
+    grid = env.unwrapped
+    return [
+        [grid.cell_image(cell, view) for view in range(grid.n_views)] for cell in grid.free_cells()
+    ]
+
+
+def evaluate(agent, env) -> dict:
+    """The summary of SPEC.md 5: states, depth, phases, policy optimality, SRI, perception cost."""
+    config = agent.config
+    optimality = policy_optimality(agent, env)
+    cost = agent.perception_cost()
+    decisions = sum(r["steps"] for r in agent.curve_)
+    classes = cell_classes(env)
+    grid = env.unwrapped
+    optimal_views = 0
+    for cell, views in zip(grid.free_cells(), classes, strict=True):
+        for image in views:
+            agent.begin_episode()
+            optimal_views += agent.act(image) in grid.optimal_actions(cell)
+    greedy_cost = perception_cost_per_decision(
+        agent, [image for views in classes for image in views]
+    )
+    return {
+        **agent.summary(),
+        "policy_optimal_fraction": optimality["rollout_after_first"]
+        if config.history_depth
+        else optimality["static"],
+        "policy_optimal_static": optimality["static"],
+        "policy_optimal_all_views": optimal_views / sum(len(views) for views in classes),
+        "policy_optimal_first_step": optimality["rollout_first"],
+        "policy_optimal_after_first": optimality["rollout_after_first"],
+        "mean_greedy_return": optimality["mean_return"],
+        "greedy_success_rate": optimality["success_rate"],
+        "has_history_test": any(
+            n.test is not None and n.test.kind == "history" for n in agent.tree_.nodes.values()
+        ),
+        "sri": agent_state_reduction_index(agent, classes),
+        "decisions": decisions,
+        "perception_pixels_per_decision": cost["pixels_processed"] / max(decisions, 1),
+        "greedy_perception_per_decision": greedy_cost,
+        "seed": config.seed,
+    }
+
+
 def train(
     task: GridworldTask,
     config: AgentConfig,
@@ -94,10 +155,6 @@ def train(
     progress=False,
 ) -> dict:
     """Learn on the task, evaluate, write the run folder; return the summary."""
-    if task.method not in METHODS:
-        raise ValueError(f"method must be one of {sorted(METHODS)}, got {task.method!r}")
-    env = task.make_env()
-    agent = METHODS[task.method](config)
     everything = {"task": asdict(task), "agent": config.to_dict()}
     recorder = None
     if run is not None:
@@ -107,37 +164,14 @@ def train(
                 args,
                 run,
                 {**asdict(task), **config.to_dict()},
-                action_names=env.unwrapped.ACTION_NAMES,
+                action_names=VisualGridworldEnv.ACTION_NAMES,
             )
-    started = time.perf_counter()
     try:
-        agent.learn(env, callbacks=[recorder] if recorder else [], progress=progress)
+        agent, env, wall = learn(task, config, [recorder] if recorder else [], progress)
     finally:
         if recorder is not None:
             recorder.close()
-    wall = time.perf_counter() - started
-    optimality = policy_optimality(agent, env)
-    cost = agent.perception_cost()
-    decisions = sum(r["steps"] for r in agent.curve_)
-    summary = {
-        **agent.summary(),
-        "policy_optimal_fraction": optimality["rollout_after_first"]
-        if config.history_depth
-        else optimality["static"],
-        "policy_optimal_static": optimality["static"],
-        "policy_optimal_first_step": optimality["rollout_first"],
-        "policy_optimal_after_first": optimality["rollout_after_first"],
-        "mean_greedy_return": optimality["mean_return"],
-        "greedy_success_rate": optimality["success_rate"],
-        "has_history_test": any(
-            n.test is not None and n.test.kind == "history" for n in agent.tree_.nodes.values()
-        ),
-        "decisions": decisions,
-        "perception_pixels_per_decision": cost["pixels_processed"] / max(decisions, 1),
-        "wall_seconds": wall,
-        "seed": config.seed,
-        "image_source": task.image_source,
-    }
+    summary = {**evaluate(agent, env), "wall_seconds": wall, "image_source": task.image_source}
     if run is not None:
         agent.save(run.file("model.json"))
         draw_tree(agent, run.file("tree.png"), cell_labels(agent, env))

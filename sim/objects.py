@@ -11,11 +11,12 @@ Each object is made procedurally from its index alone: ``np.random.default_rng(i
 composes 1-4 primitives (box, sphere, capsule, cylinder, ellipsoid) of varied
 size, pose, colour and MuJoCo builtin texture (checker, gradient, flat with
 random dots or edge marks), so SIFT finds keypoints on them and their codewords
-differ from object to object. The composition is centred on the turntable axis
-and scaled so that its swept volume fills at most about 85 % of the frame. All 72 views
-of an object are rendered in one pass and cached in
-``<cache>/objects-v1/obj{index:03d}.npz`` where ``<cache>`` is
-``$SACCADE_TREE_CACHE`` or ``~/.cache/saccade-tree``.
+differ from object to object. The composition is turned so that its widest
+side faces the camera at view 0, centred on the turntable axis and scaled so
+that the volume it sweeps while turning spans 85 % of the frame (the silhouette
+itself about 65-75 %). All 72 views of an object are rendered in one pass and
+cached in ``<cache>/objects-v1/obj{index:03d}.npz`` where ``<cache>`` is
+``$SACCADE_TREE_CACHE`` or ``~/.cache/saccade-tree``. See docs/image_sources.md.
 
 Objects are numbered 0..99 here; COIL-100 numbers its objects 1..100.
 
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import colorsys
+import functools
 import hashlib
 import numbers
 import os
@@ -34,7 +36,7 @@ import time
 import zipfile
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib.metadata import version
 from pathlib import Path
 
@@ -46,7 +48,7 @@ N_VIEWS = 72
 IMAGE_SIZE = 128
 DEGREES_PER_VIEW = 360 // N_VIEWS
 
-_CACHE_FOLDER = "objects-v1"  # bump when the object design or rendering changes
+_CACHE_FOLDER = "objects-v1"  # bump if the file layout changes (the fingerprint covers the rest)
 _PRIMITIVES = ("box", "sphere", "capsule", "cylinder", "ellipsoid")
 _CUBE_TEXTURES = ("checker", "gradient", "flat")  # MuJoCo builtins, drawn with random dots
 _CAMERA_ELEVATION = np.deg2rad(20.0)  # COIL-100 cameras look slightly down on the turntable
@@ -130,9 +132,9 @@ def _texture(hue: float, rng: np.random.Generator) -> tuple[str, str]:
     second = _colour(hue + rng.uniform(0.25, 0.75), rng.uniform(0.55, 1.0), rng)
     # The second colour also differs from the first in grey level, since SIFT
     # sees grey: darken it (same hue) or blend it towards white.
-    dark = _luminance(first) > 0.5
+    second_darker = _luminance(first) > 0.5
     contrast = rng.uniform(0.25, 0.4)
-    target = _luminance(first) - contrast if dark else _luminance(first) + contrast
+    target = _luminance(first) - contrast if second_darker else _luminance(first) + contrast
     target = float(np.clip(target, 0.03, 0.97))
     if target < _luminance(second):
         second = second * target / _luminance(second)
@@ -149,7 +151,7 @@ def _texture(hue: float, rng: np.random.Generator) -> tuple[str, str]:
         )
         material += f' texrepeat="{repeat} {repeat}"'
     else:  # a cube texture (checker: 2 x 2 per face) sprinkled with dots for SIFT to find
-        dots = np.full(3, 0.05 if dark else 1.0)
+        dots = np.full(3, 0.05 if second_darker else 1.0)
         resolution = rng.choice([16, 24, 32])  # texels per face: the dot size
         texture = (
             f'type="cube" builtin="{_CUBE_TEXTURES[style - 1]}" rgb1="{_rgb(first)}" '
@@ -248,14 +250,7 @@ def _normalised(parts: list[_Part]) -> list[_Part]:
     # rotation by -widest about z: the widest direction becomes x, across the camera's view
     turn = np.array([[cosine, sine, 0.0], [-sine, cosine, 0.0], [0.0, 0.0, 1.0]])
     parts = [
-        _Part(
-            kind=part.kind,
-            size=part.size,
-            position=turn @ part.position,
-            rotation=turn @ part.rotation,
-            texture_xml=part.texture_xml,
-            material_xml=part.material_xml,
-        )
+        replace(part, position=turn @ part.position, rotation=turn @ part.rotation)
         for part in parts
     ]
     points = points @ turn.T
@@ -268,14 +263,7 @@ def _normalised(parts: list[_Part]) -> list[_Part]:
     )
     scale = 1.0 / extent
     return [
-        _Part(
-            kind=part.kind,
-            size=part.size * scale,
-            position=(part.position - centre) * scale,
-            rotation=part.rotation,
-            texture_xml=part.texture_xml,
-            material_xml=part.material_xml,
-        )
+        replace(part, size=part.size * scale, position=(part.position - centre) * scale)
         for part in parts
     ]
 
@@ -355,6 +343,7 @@ def _render_views(index: int) -> np.ndarray:
     return views
 
 
+@functools.lru_cache(maxsize=N_OBJECTS)
 def _fingerprint(index: int) -> str:
     """Hash of everything the pixels depend on: a cache made otherwise is rendered again."""
     recipe = f"{object_xml(index)}\nsupersample={_SUPERSAMPLE}\nmujoco={version('mujoco')}"
@@ -364,7 +353,8 @@ def _fingerprint(index: int) -> str:
 def _read_cache(path: Path, fingerprint: str) -> np.ndarray | None:
     """The cached views, or None when the file is missing, corrupt, stale or of the wrong shape."""
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        # open the file here: np.load leaks its handle when the zip is truncated
+        with open(path, "rb") as file, np.load(file, allow_pickle=False) as archive:
             views = archive["views"]
             cached_fingerprint = str(archive["fingerprint"])
     except FileNotFoundError:

@@ -32,8 +32,9 @@ def test_every_scene_loads_offline_as_rgb(monkeypatch):
 
 def test_first_sixteen_scenes_are_distinct_and_rich_in_sift_keypoints():
     sift = cv2.SIFT_create()
-    images = [scenes.load_scene(name) for name in scenes.list_scenes()[:16]]
-    for name, image in zip(scenes.list_scenes(), images, strict=False):
+    names = scenes.list_scenes()[:16]
+    images = [scenes.load_scene(name) for name in names]
+    for name, image in zip(names, images, strict=True):
         keypoints = sift.detect(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), None)
         assert len(keypoints) >= 90, name
     flat = np.stack(images).reshape(16, -1).astype(np.int16)
@@ -190,20 +191,27 @@ def test_rendering_is_deterministic(object_cache, tmp_path, monkeypatch):
     assert np.array_equal(objects.object_views(2), cached)
 
 
-@pytest.mark.parametrize("damage", ["garbage", "truncated", "wrong shape"])
-def test_corrupt_cache_file_is_rendered_again(damage, tmp_path, monkeypatch):
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "stale", "wrong shape"])
+def test_corrupt_or_stale_cache_file_is_rendered_again(damage, tmp_path, monkeypatch):
     monkeypatch.setenv("SACCADE_TREE_CACHE", str(tmp_path))
     good = objects.object_views(3)
     path = objects.cache_dir() / "obj003.npz"
+    with np.load(path) as archive:
+        fingerprint = archive["fingerprint"]
     if damage == "garbage":
         path.write_bytes(b"not an npz file")
     elif damage == "truncated":
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif damage == "stale":  # made by another object design or MuJoCo version
+        np.savez_compressed(path, views=np.zeros_like(good), fingerprint=np.array("older design"))
     else:
-        np.savez_compressed(path, views=np.zeros((2, 128, 128, 3), np.uint8))
+        np.savez_compressed(
+            path, views=np.zeros((2, 128, 128, 3), np.uint8), fingerprint=fingerprint
+        )
     assert np.array_equal(objects.object_views(3), good)
     with np.load(path) as archive:  # and the file is repaired
         assert np.array_equal(archive["views"], good)
+        assert archive["fingerprint"] == fingerprint
 
 
 @pytest.mark.parametrize("index", [-1, 100, 1.5, True, "0"])

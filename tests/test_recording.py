@@ -8,6 +8,7 @@ as the learner does. The last test runs the real agent on a tiny gridworld.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -53,10 +54,22 @@ RADIUS = 8
 VIEW_HEIGHT, VIEW_WIDTH = 120, 160
 STEP_NS = 100_000_000
 ARENA = [
-    {"name": "floor", "shape": "plane", "position": [0, 0, 0], "size": [2, 2, 0],
-     "yaw": 0.0, "rgba": [0.6, 0.6, 0.6, 1]},
-    {"name": "goal", "shape": "box", "position": [0.8, 0.0, 0.05], "size": [0.1, 0.2, 0.1],
-     "yaw": 0.5, "rgba": [0, 1, 0, 1]},
+    {
+        "name": "floor",
+        "shape": "plane",
+        "position": [0, 0, 0],
+        "size": [2, 2, 0],
+        "yaw": 0.0,
+        "rgba": [0.6, 0.6, 0.6, 1],
+    },
+    {
+        "name": "goal",
+        "shape": "box",
+        "position": [0.8, 0.0, 0.05],
+        "size": [0.1, 0.2, 0.1],
+        "yaw": 0.5,
+        "rgba": [0, 1, 0, 1],
+    },
 ]
 TREE = {
     "root": 0,
@@ -92,8 +105,9 @@ class TinyRun:
         row = int((pose[1] + 1) / 2 * (height - VIEW_HEIGHT))
         return self.scene[row : row + VIEW_HEIGHT, column : column + VIEW_WIDTH].copy()
 
-    def run_episode(self, callback: CallbackList, phase: int, kind: str,
-                    stop_after: int | None = None) -> None:
+    def run_episode(
+        self, callback: CallbackList, phase: int, kind: str, stop_after: int | None = None
+    ) -> None:
         rng = self.rng
         pose = np.array([rng.uniform(-0.9, 0.3), rng.uniform(-0.9, 0.9), rng.uniform(-3, 3)])
         total = 0.0
@@ -103,7 +117,9 @@ class TinyRun:
             image = self.view(pose)
             action = int(rng.integers(3))
             if action == 2:
-                pose[:2] = np.clip(pose[:2] + 0.15 * np.array([np.cos(pose[2]), np.sin(pose[2])]), -1, 1)
+                pose[:2] = np.clip(
+                    pose[:2] + 0.15 * np.array([np.cos(pose[2]), np.sin(pose[2])]), -1, 1
+                )
             else:
                 pose[2] += 0.4 if action == 0 else -0.4
             terminated = bool(pose[0] > 0.6)
@@ -112,20 +128,36 @@ class TinyRun:
             total += reward
             n_foa = int(rng.integers(1, 4))
             scanpath = tuple(
-                (int(rng.integers(RADIUS, VIEW_WIDTH - RADIUS)),
-                 int(rng.integers(RADIUS, VIEW_HEIGHT - RADIUS)))
+                (
+                    int(rng.integers(RADIUS, VIEW_WIDTH - RADIUS)),
+                    int(rng.integers(RADIUS, VIEW_HEIGHT - RADIUS)),
+                )
                 for _ in range(n_foa)
             )
             words = tuple(int(w) for w in rng.integers(0, N_CODEWORDS + 1, size=n_foa))
             self.time_ns += STEP_NS
             event = StepEvent(
-                time_ns=self.time_ns, phase=phase, phase_kind=kind, episode=self.episode,
-                step=step, image=image, scanpath=scanpath, words=words, radius=RADIUS,
-                state=np.int64(1 + len(scanpath)), action=action, action_name=ACTION_NAMES[action],
-                reward=np.float64(reward), td_error=float("nan") if step == 0 else float(rng.normal()),
-                terminated=terminated, truncated=truncated,
-                info={"pose": pose.copy(), "ir": rng.uniform(0, 4095, 8).astype(np.float32),
-                      "cell": np.int64(step)},
+                time_ns=self.time_ns,
+                phase=phase,
+                phase_kind=kind,
+                episode=self.episode,
+                step=step,
+                image=image,
+                scanpath=scanpath,
+                words=words,
+                radius=RADIUS,
+                state=np.int64(1 + len(scanpath)),
+                action=action,
+                action_name=ACTION_NAMES[action],
+                reward=np.float64(reward),
+                td_error=float("nan") if step == 0 else float(rng.normal()),
+                terminated=terminated,
+                truncated=truncated,
+                info={
+                    "pose": pose.copy(),
+                    "ir": rng.uniform(0, 4095, 8).astype(np.float32),
+                    "cell": np.int64(step),
+                },
             )
             self.steps.append(event)
             if callback.wants_full_episode(self.episode):
@@ -143,8 +175,14 @@ class TinyRun:
 def record_tiny_run(path: Path, n_episodes: int = 6, log_every: int = 1, config=None) -> TinyRun:
     """Two phases of ``n_episodes // 2`` episodes, a tree change between them."""
     run = TinyRun()
-    with McapRecorder(path, config=config, log_every=log_every, arena=ARENA,
-                      action_names=ACTION_NAMES, n_codewords=N_CODEWORDS) as recorder:
+    with McapRecorder(
+        path,
+        config=config,
+        log_every=log_every,
+        arena=ARENA,
+        action_names=ACTION_NAMES,
+        n_codewords=N_CODEWORDS,
+    ) as recorder:
         callback = CallbackList([recorder])
         for phase, kind in enumerate((TREE_UPDATE, POLICY)):
             for _ in range(n_episodes // 2):
@@ -158,8 +196,14 @@ def record_tiny_run(path: Path, n_episodes: int = 6, log_every: int = 1, config=
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("run") / "run.mcap"
-    config = {"seed": 3, "radius": RADIUS, "gamma": 0.9, "env": "tiny", "sizes": [1, 2],
-              "nested": {"a": 1}}
+    config = {
+        "seed": 3,
+        "radius": RADIUS,
+        "gamma": 0.9,
+        "env": "tiny",
+        "sizes": [1, 2],
+        "nested": {"a": 1},
+    }
     run = record_tiny_run(path, config=config)
     return path, run, read_run(path), config
 
@@ -193,14 +237,17 @@ def test_foa_circles_paths_and_words_follow_the_scanpath(recorded):
     assert any(len(step.scanpath) == 1 for step in run.steps)  # the single-FOA case is covered
     for logged, step in zip(log[FOA_TOPIC], run.steps, strict=True):
         message = logged.message
-        centres = [(c.position.x - PIXEL_CENTRE_OFFSET, c.position.y - PIXEL_CENTRE_OFFSET)
-                   for c in message.circles]
+        centres = [
+            (c.position.x - PIXEL_CENTRE_OFFSET, c.position.y - PIXEL_CENTRE_OFFSET)
+            for c in message.circles
+        ]
         assert centres == [tuple(map(float, foa)) for foa in step.scanpath]
         assert [c.diameter for c in message.circles] == [2 * step.radius] * len(step.scanpath)
         (path,) = message.points
         assert path.type == path.LINE_STRIP
-        assert [(p.x, p.y) for p in path.points] == [(c.position.x, c.position.y)
-                                                     for c in message.circles]
+        assert [(p.x, p.y) for p in path.points] == [
+            (c.position.x, c.position.y) for c in message.circles
+        ]
         expected = [EMPTY_LABEL if w == N_CODEWORDS else str(w) for w in step.words]
         assert [t.text for t in message.texts] == expected
 
@@ -246,7 +293,8 @@ def test_tf_follows_the_pose_in_info(recorded):
         q = tf.rotation
         assert math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0)
         assert math.isclose(
-            math.atan2(2 * q.w * q.z, 1 - 2 * q.z**2), math.atan2(math.sin(yaw), math.cos(yaw)),
+            math.atan2(2 * q.w * q.z, 1 - 2 * q.z**2),
+            math.atan2(math.sin(yaw), math.cos(yaw)),
             abs_tol=1e-9,
         )
     ir = log[IR_TOPIC]
@@ -312,12 +360,19 @@ def test_a_file_cut_anywhere_reads_back_a_prefix(recorded, tmp_path):
     data = recorded[0].read_bytes()
     cut = tmp_path / "cut.mcap"
     rng = np.random.default_rng(1)
-    for size in sorted(rng.integers(8, len(data), 25)):
+
+    def content(logged):  # protobuf classes differ between reads: compare their bytes
+        message = logged.message
+        return logged.log_time, message if isinstance(
+            message, dict
+        ) else message.SerializeToString()
+
+    for size in sorted(rng.integers(8, len(data), 40)):
         cut.write_bytes(data[:size])
         log = read_run(cut)
         assert not log.complete
         for topic, messages in log.items():
-            assert [m.log_time for m in messages] == [m.log_time for m in full[topic][: len(messages)]]
+            assert list(map(content, messages)) == list(map(content, full[topic][: len(messages)]))
 
 
 CHILD = """
@@ -373,8 +428,12 @@ def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path):
     # pymcap-cli rewrites it as a complete file (exit 3: input was truncated).
     recovered = tmp_path / "recovered.mcap"
     cli = _pymcap_cli()
-    result = subprocess.run([cli, "recover", str(path), "-o", str(recovered)],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [cli, "recover", str(path), "-o", str(recovered)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 3, result.stdout + result.stderr
     assert subprocess.run([cli, "doctor", str(recovered)], capture_output=True).returncode == 0
     fixed = read_run(recovered)
@@ -397,11 +456,27 @@ def test_bad_arguments_and_closed_recorders_raise(tmp_path):
         with McapRecorder(tmp_path / "e.mcap") as recorder:
             run = TinyRun()
             run.run_episode(CallbackList([recorder]), 0, POLICY, stop_after=1)
-            recorder.on_step(StepEvent(**{**vars(run.steps[0]), "image": np.zeros((4, 4, 3))}))
+            recorder.on_step(dataclasses.replace(run.steps[0], image=np.zeros((4, 4, 3))))
     assert read_run(tmp_path / "e.mcap").complete  # closed by the context manager
     with pytest.raises(ValueError, match="not an MCAP file"):
         (tmp_path / "f.mcap").write_text("hello")
         read_run(tmp_path / "f.mcap")
+
+
+def test_an_image_that_fails_to_encode_is_reported_and_the_file_still_closes(tmp_path):
+    path = tmp_path / "broken.mcap"
+    run = TinyRun()
+    with McapRecorder(path) as recorder:
+        callback = CallbackList([recorder])
+        run.run_episode(callback, 0, POLICY, stop_after=2)
+        recorder.on_step(dataclasses.replace(run.steps[-1], image=np.zeros((0, 0, 3), np.uint8)))
+        with pytest.raises(RuntimeError, match="recording images"):  # raised by the encoder thread
+            recorder.flush()
+        run.run_episode(callback, 0, POLICY)
+    log = read_run(path)
+    assert log.complete
+    assert len(log[IMAGE_TOPIC]) == len(run.steps)  # every image but the broken one
+    assert log.messages(EPISODE_TOPIC)[-1]["steps"] == run.episodes[-1].steps
 
 
 def test_the_layout_shows_recorded_topics_and_fields():
@@ -412,9 +487,15 @@ def test_the_layout_shows_recorded_topics_and_fields():
     assert image["imageMode"]["annotations"][FOA_TOPIC]["visible"]
     three_d = next(config for key, config in panels.items() if key.startswith("3D!"))
     assert three_d["followTf"] == "epuck" and three_d["topics"][ARENA_TOPIC]["visible"]
-    plotted = [path["value"] for key, config in panels.items() if key.startswith("Plot!")
-               for path in config["paths"]]
-    assert {"/agent/step.reward", "/metrics/phase.n_states", "/metrics/phase.avg_depth"} <= set(plotted)
+    plotted = [
+        path["value"]
+        for key, config in panels.items()
+        if key.startswith("Plot!")
+        for path in config["paths"]
+    ]
+    assert {"/agent/step.reward", "/metrics/phase.n_states", "/metrics/phase.avg_depth"} <= set(
+        plotted
+    )
     for value in plotted:
         topic, field = value.rsplit(".", 1)
         assert field in JSON_SCHEMAS[topic]["properties"], value
@@ -431,9 +512,19 @@ def test_replay_prints_a_summary_and_renders_a_video(recorded, tmp_path):
     path, run, _, _ = recorded
     video = tmp_path / "replay.mp4"
     result = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "replay.py"), str(path), "--video", str(video),
-         "--fps", "5"],
-        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "replay.py"),
+            str(path),
+            "--video",
+            str(video),
+            "--fps",
+            "5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
     )
     assert result.returncode == 0, result.stderr
     assert f"episodes: {len(run.episodes)}" in result.stdout
@@ -464,13 +555,26 @@ def test_the_real_agent_records_a_run_that_matches_its_saved_tree(tmp_path):
     from learner.agent import SaccadeTreeAgent
     from sim.gridworld import VisualGridworldEnv
 
-    sources = [skimage.data.astronaut(), skimage.data.chelsea(), skimage.data.coffee(),
-               skimage.data.rocket()]
-    images = np.stack([cv2.resize(image, (64, 64), interpolation=cv2.INTER_AREA)
-                       for image in sources])
+    sources = [
+        skimage.data.astronaut(),
+        skimage.data.chelsea(),
+        skimage.data.coffee(),
+        skimage.data.rocket(),
+    ]
+    images = np.stack(
+        [cv2.resize(image, (64, 64), interpolation=cv2.INTER_AREA) for image in sources]
+    )
     env = TimeLimit(VisualGridworldEnv(size=2, obstacles=(), goal=4, images=images), 20)
-    agent = SaccadeTreeAgent(radius=6, n_candidates=4, n_codewords=4, max_episodes=6,
-                             max_iterations=3, codebook_images=8, mem_threshold=3, seed=0)
+    agent = SaccadeTreeAgent(
+        radius=6,
+        n_candidates=4,
+        n_codewords=4,
+        max_episodes=6,
+        max_iterations=3,
+        codebook_images=8,
+        mem_threshold=3,
+        seed=0,
+    )
     path = tmp_path / "agent.mcap"
     with McapRecorder(path, config=agent.config, log_every=2) as recorder:
         agent.learn(env, callbacks=[recorder])
@@ -488,8 +592,9 @@ def test_the_real_agent_records_a_run_that_matches_its_saved_tree(tmp_path):
     episodes = log.messages(EPISODE_TOPIC)
     assert [e["episode"] for e in episodes] == list(range(agent.episode_index_))
     steps = log[STEP_TOPIC]
-    assert {s.message["episode"] for s in steps} == {e for e in range(agent.episode_index_)
-                                                     if e % 2 == 0}
+    assert {s.message["episode"] for s in steps} == {
+        e for e in range(agent.episode_index_) if e % 2 == 0
+    }
     for episode in episodes[::2]:
         rewards = [s.message["reward"] for s in steps if s.message["episode"] == episode["episode"]]
         assert len(rewards) == episode["steps"]
@@ -502,8 +607,10 @@ def test_the_real_agent_records_a_run_that_matches_its_saved_tree(tmp_path):
         assert image.log_time == foa.log_time == step.log_time
         tree = next((t.message for t in reversed(trees) if t.log_time < step.log_time), root_only)
         words = [labels.index(t.text) for t in foa.message.texts]
-        centres = [(round(c.position.x - PIXEL_CENTRE_OFFSET), round(c.position.y - PIXEL_CENTRE_OFFSET))
-                   for c in foa.message.circles]
+        centres = [
+            (round(c.position.x - PIXEL_CENTRE_OFFSET), round(c.position.y - PIXEL_CENTRE_OFFSET))
+            for c in foa.message.circles
+        ]
         expected = _scanpath_in(tree, tuple(words))
         assert centres[: len(expected)] == expected
         assert all(c.diameter == 2 * agent.config.radius for c in foa.message.circles)

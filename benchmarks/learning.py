@@ -1,0 +1,200 @@
+"""Environment and learning throughput (issue 6).
+
+- Environments: random-action steps per second of the 4x4 gridworld and of
+  100-object recognition (one step per episode, reset included), and of the
+  e-puck (:mod:`sim.epuck`), next to MuJoCo alone on the same model: physics
+  steps per second, and the bare render rate of a ``mujoco.Renderer`` for the
+  same 320x240 robot camera.
+- Learning: decisions per second inside ``learn()`` and wall time of the
+  paper's 4x4 gridworld experiment (Fig. 1, the defaults of
+  scripts/train_gridworld.py), of 100-object recognition (one image per object,
+  8 candidates, 5 codewords, r = 10) and of a short e-puck run with the
+  settings of scripts/train_epuck.py. "Decisions per second" counts the
+  decisions of every phase over the whole ``learn()`` call (codebook fitting
+  included) and, separately, over the phases after the first one (the steady
+  learning rate, without the codebook and the first phase).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks import check, row
+from benchmarks.memory import PhaseProbe
+
+TARGET_GRIDWORLD_SECONDS = 30.0
+TARGET_RECOGNITION_SECONDS = 120.0
+TARGET_EPUCK_DECISIONS_PER_SECOND = 150.0
+EPUCK_CAMERA_SIZE = (320, 240)
+
+
+def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
+    """Random-action steps per second, resets (after an episode end) included."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    started = time.perf_counter()
+    for _ in range(n_steps):
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(env.action_space.n)))
+        if terminated or truncated:
+            env.reset()
+    return n_steps / (time.perf_counter() - started)
+
+
+def make_epuck_env():
+    """The e-puck servoing env with the step limit of scripts/train_epuck.py."""
+    from gymnasium.wrappers import TimeLimit
+
+    from sim.epuck import RECOMMENDED_MAX_EPISODE_STEPS, EpuckServoEnv
+
+    return TimeLimit(EpuckServoEnv(), max_episode_steps=RECOMMENDED_MAX_EPISODE_STEPS)
+
+
+def epuck_agent_settings() -> dict:
+    """``EPUCK_AGENT_DEFAULTS`` of scripts/train_epuck.py (the e-puck's agent settings)."""
+    scripts = str(Path(__file__).resolve().parent.parent / "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    from train_epuck import EPUCK_AGENT_DEFAULTS
+
+    return dict(EPUCK_AGENT_DEFAULTS)
+
+
+def epuck_rates(n_steps: int) -> dict:
+    """E-puck env steps/s against MuJoCo physics alone and the bare 320x240 camera render."""
+    from sim.epuck import ROBOT_CAMERA
+    from sim.rendering import import_mujoco
+
+    mujoco = import_mujoco()
+    env = make_epuck_env()
+    try:
+        step_rate = env_steps_per_second(env, n_steps)
+        model, data = env.unwrapped.model, env.unwrapped.data
+        n_physics = 20 * n_steps
+        started = time.perf_counter()
+        for _ in range(n_physics):
+            mujoco.mj_step(model, data)
+        physics_rate = n_physics / (time.perf_counter() - started)
+        width, height = EPUCK_CAMERA_SIZE
+        renderer = mujoco.Renderer(model, height, width)
+        try:
+            renderer.update_scene(data, ROBOT_CAMERA)
+            renderer.render()  # the first frame pays for uploading the textures
+            started = time.perf_counter()
+            for _ in range(n_steps):
+                renderer.update_scene(data, ROBOT_CAMERA)
+                renderer.render()
+            render_rate = n_steps / (time.perf_counter() - started)
+        finally:
+            renderer.close()
+    finally:
+        env.close()
+    return {"env_steps_per_second": step_rate, "physics_steps_per_second": physics_rate,
+            "bare_render_per_second": render_rate}
+
+
+def timed_learning(agent, env) -> dict:
+    """``agent.learn(env)`` with a :class:`PhaseProbe`: wall time and decisions per second."""
+    probe = PhaseProbe()
+    started = time.perf_counter()
+    agent.learn(env, callbacks=[probe])
+    wall = time.perf_counter() - started
+    steps = [record["steps"] for record in agent.curve_]
+    phases = probe.phases
+    later = (sum(steps[1:]) / (phases[-1]["seconds"] - phases[0]["seconds"])
+             if len(phases) > 1 else float("nan"))
+    return {
+        "wall_seconds": wall,
+        "decisions": sum(steps),
+        "decisions_per_second": sum(steps) / wall,
+        "decisions_per_second_after_first_phase": later,
+        "summary": agent.summary(),
+        "perception": agent.perception_cost(),
+    }
+
+
+def recognition_accuracy(agent, env) -> float:
+    """Greedy accuracy over every class's first view."""
+    right = 0
+    for label in range(env.n_classes):
+        agent.begin_episode()
+        right += agent.act(env.class_images(label)[0]) == label
+    return right / env.n_classes
+
+
+def run(quick: bool = False, epuck_available: bool = True) -> dict:
+    """Throughput sections; returns ``{"data", "rows", "checks"}`` for :mod:`benchmarks.run`."""
+    from gymnasium.wrappers import TimeLimit
+
+    from learner import SaccadeTreeAgent
+    from sim.gridworld import VisualGridworldEnv
+    from sim.recognition import ObjectRecognitionEnv
+
+    n_steps = 500 if quick else 5000
+    rows, checks, data = [], [], {}
+    gridworld = TimeLimit(VisualGridworldEnv(), max_episode_steps=100)
+    n_objects = 10 if quick else 100
+    started = time.perf_counter()
+    recognition = ObjectRecognitionEnv(n_objects=n_objects)
+    data["recognition_env_seconds"] = time.perf_counter() - started
+    data["gridworld_steps_per_second"] = env_steps_per_second(gridworld, n_steps)
+    data["recognition_steps_per_second"] = env_steps_per_second(recognition, n_steps)
+    rows += [
+        row("environments", "4x4 gridworld", data["gridworld_steps_per_second"], "steps/s"),
+        row("environments", f"recognition, {n_objects} objects", data["recognition_steps_per_second"],
+            "steps/s", f"reset + step; building the env took {data['recognition_env_seconds']:.1f} s"),
+    ]
+    if epuck_available:
+        epuck = epuck_rates(100 if quick else 1000)
+        data["epuck"] = epuck
+        rows += [
+            row("environments", "e-puck env step (physics + 320x240 render)", epuck["env_steps_per_second"],
+                "steps/s"),
+            row("environments", "e-puck: MuJoCo physics alone", epuck["physics_steps_per_second"],
+                "mj_step/s"),
+            row("environments", "e-puck: bare mujoco.Renderer, 320x240 robot camera",
+                epuck["bare_render_per_second"], "frames/s",
+                f"env step = {epuck['bare_render_per_second'] / epuck['env_steps_per_second']:.1f}x a bare render"),
+        ]
+
+    quick_settings = {"max_episodes": 20, "max_iterations": 3} if quick else {}
+    grid = timed_learning(SaccadeTreeAgent(seed=0, **quick_settings), gridworld)
+    data["gridworld_learning"] = grid
+    rows.append(row("learning", "4x4 gridworld (Fig. 1) learn()", grid["wall_seconds"], "s",
+                    f"{grid['decisions']} decisions, {grid['decisions_per_second']:.0f}/s overall, "
+                    f"{grid['decisions_per_second_after_first_phase']:.0f}/s after phase 1; "
+                    f"{grid['summary']['n_states']} states"))
+    if not quick:
+        checks.append(check("4x4 gridworld learn() wall time (s)", grid["wall_seconds"],
+                            f"< {TARGET_GRIDWORLD_SECONDS:.0f}", grid["wall_seconds"] < TARGET_GRIDWORLD_SECONDS))
+    agent = SaccadeTreeAgent(seed=0, n_candidates=8, n_codewords=5, radius=10, **quick_settings)
+    rec = timed_learning(agent, recognition)
+    rec["accuracy"] = recognition_accuracy(agent, recognition.unwrapped)
+    data["recognition_learning"] = rec
+    rows.append(row("learning", f"recognition, {n_objects} objects, learn()", rec["wall_seconds"], "s",
+                    f"{rec['decisions']} decisions, {rec['decisions_per_second']:.0f}/s; "
+                    f"{rec['summary']['n_states']} states, greedy accuracy {rec['accuracy']:.2f}"))
+    if not quick:
+        checks.append(check("100-object recognition learn() wall time (s)", rec["wall_seconds"],
+                            f"< {TARGET_RECOGNITION_SECONDS:.0f}",
+                            rec["wall_seconds"] < TARGET_RECOGNITION_SECONDS))
+    if epuck_available:
+        settings = {**epuck_agent_settings(), "max_episodes": 3 if quick else 10,
+                    "max_iterations": 1 if quick else 2}
+        env = make_epuck_env()
+        try:
+            learned = timed_learning(SaccadeTreeAgent(**settings), env)
+        finally:
+            env.close()
+        data["epuck_learning"] = {**learned, "settings": settings}
+        rate = learned["decisions_per_second_after_first_phase"]
+        rows.append(row("learning", "e-puck learn() (train_epuck settings, short)", learned["wall_seconds"], "s",
+                        f"{learned['decisions']} decisions, {learned['decisions_per_second']:.0f}/s overall, "
+                        f"{rate:.0f}/s after phase 1"))
+        checks.append(check("e-puck decisions/s in learn() after the first phase", rate,
+                            f">= {TARGET_EPUCK_DECISIONS_PER_SECOND:.0f}",
+                            rate >= TARGET_EPUCK_DECISIONS_PER_SECOND))
+    return {"data": data, "rows": rows, "checks": checks}

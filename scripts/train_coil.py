@@ -1,0 +1,210 @@
+#!/usr/bin/env python
+"""Saccade-Tree (or RLVC) object recognition: paper section III.C and Fig. 7b.
+
+Class labels take the place of physical actions: one image per one-step
+episode, +1 for the right label and -1 for any other (SPEC.md 3).
+
+Examples::
+
+    python scripts/train_coil.py                          # III.C: 100 objects, one view, q = 8, |T| = 5, r = 10
+    python scripts/train_coil.py --image-source coil --coil-dir ~/coil-100   # the real COIL-100
+    python scripts/train_coil.py --image-source scenes --n-objects 16 --radius 50 --max-episodes 500  # Fig. 7b
+    python scripts/train_coil.py --method rlvc --n-objects 20
+
+The run folder holds config.json, model.json, summary.json, tree.png,
+learning_curve.png and log.mcap. ``accuracy`` in the summary is the greedy
+answer's hit rate over every image of every class.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import runkit  # noqa: E402
+from plots import draw_tree, plot_learning_curve  # noqa: E402
+
+from learner import AgentConfig, RLVCAgent, SaccadeTreeAgent  # noqa: E402
+from learner.measures import (  # noqa: E402
+    leaf_numbers_per_class,
+    perception_cost_per_decision,
+    state_reduction_index,
+)
+from sim.recognition import ObjectRecognitionEnv  # noqa: E402
+
+METHODS = {"saccade-tree": SaccadeTreeAgent, "rlvc": RLVCAgent}
+
+RECOGNITION_DEFAULTS = {"max_episodes": 2000, "codebook_images": 100}
+"""Agent settings that differ from the gridworld's for recognition (ours; the paper gives none).
+
+Episodes are one step long, and a leaf holding one class must try labels until it
+finds the right one (about n / 2 tries for n classes), so a phase needs far more
+episodes than in the gridworld: with 100 objects, 2000 episodes per phase reached
+accuracy 1.0 in about 70-110 s on 2 cores (1000 gave 0.96). 100 codebook images
+sample most classes for k-means."""
+
+
+@dataclass(frozen=True)
+class RecognitionTask:
+    """The recognition task and the method run on it."""
+
+    n_objects: int = 100
+    """Classes: objects for --image-source objects|coil (the paper's 100), scenes (at most 16) for scenes."""
+    views: tuple = (0,)
+    """Turntable views (5 degree steps) per object for objects|coil; the paper uses one."""
+    image_source: str = "objects"
+    """objects (generated COIL-100 stand-in), coil (a local COIL-100 folder) or scenes (natural 640x480)."""
+    coil_dir: str = ""
+    """COIL-100 folder for --image-source coil."""
+    n_views: int = 5
+    """Random transformed views per scene for --image-source scenes (Fig. 7b: 5)."""
+    image_seed: int = 0
+    """Seeds the scene views."""
+    method: str = "saccade-tree"
+    """saccade-tree or rlvc."""
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {sorted(METHODS)}, got {self.method!r}")
+
+    def make_env(self) -> ObjectRecognitionEnv:
+        if self.image_source == "scenes":
+            return ObjectRecognitionEnv(
+                image_source="scenes",
+                n_scenes=self.n_objects,
+                n_views=self.n_views,
+                image_seed=self.image_seed,
+            )
+        return ObjectRecognitionEnv(
+            image_source=self.image_source,
+            n_objects=self.n_objects,
+            views=self.views,
+            coil_dir=self.coil_dir or None,
+        )
+
+
+def class_images(env) -> list[list]:
+    """Every view of every class, class by class."""
+    recognition = env.unwrapped
+    return [list(recognition.class_images(label)) for label in range(recognition.n_classes)]
+
+
+def learn(task: RecognitionTask, config: AgentConfig, callbacks=(), progress=False):
+    """Build the task's env and agent and run Table I; return ``(agent, env, wall_seconds)``."""
+    env = task.make_env()
+    agent = METHODS[task.method](config)
+    started = time.perf_counter()
+    agent.learn(env, callbacks=callbacks, progress=progress)
+    return agent, env, time.perf_counter() - started
+
+
+def evaluate(agent, env) -> dict:
+    """Greedy accuracy over every class image, the tree's size, the SRI (eq. 9) and perception cost."""
+    classes = class_images(env)
+    hits = 0
+    for label, images in enumerate(classes):
+        for image in images:
+            agent.begin_episode()
+            hits += agent.act(image) == label
+    leaves_of_class = leaf_numbers_per_class(agent, classes)
+    n_images = sum(len(images) for images in classes)
+    cost = agent.perception_cost()
+    decisions = sum(r["steps"] for r in agent.curve_)
+    return {
+        **agent.summary(),
+        "accuracy": hits / n_images,
+        "n_classes": len(classes),
+        "n_images": n_images,
+        "sri": state_reduction_index(leaves_of_class),
+        "decisions": decisions,
+        "perception_pixels_per_decision": cost["pixels_processed"] / max(decisions, 1),
+        "greedy_perception_per_decision": perception_cost_per_decision(
+            agent, [image for images in classes for image in images]
+        ),
+        "seed": agent.config.seed,
+    }
+
+
+def class_labels(agent, env) -> dict[int, str]:
+    """Leaf id -> the classes whose first image ends there."""
+    found: dict[int, list[int]] = {}
+    for label, images in enumerate(class_images(env)):
+        agent.begin_episode()
+        found.setdefault(agent.decide(images[0])[0].leaf, []).append(label)
+    return {leaf: ",".join(map(str, labels)) for leaf, labels in found.items()}
+
+
+def train(
+    task: RecognitionTask,
+    config: AgentConfig,
+    run: runkit.RunFolder | None = None,
+    args=None,
+    progress=False,
+) -> dict:
+    """Learn on the task, evaluate, write the run folder; return the summary."""
+    recorder = None
+    if run is not None:
+        run.write_json("config.json", {"task": asdict(task), "agent": config.to_dict()})
+        if args is not None:
+            recorder = runkit.make_recorder(
+                args,
+                run,
+                {**asdict(task), **config.to_dict()},
+                action_names=tuple(f"class {k}" for k in range(task.n_objects)),
+            )
+    try:
+        agent, env, wall = learn(task, config, [recorder] if recorder else [], progress)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    summary = {**evaluate(agent, env), "wall_seconds": wall, "image_source": task.image_source}
+    if run is not None:
+        agent.save(run.file("model.json"))
+        draw_tree(agent, run.file("tree.png"), class_labels(agent, env))
+        plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+        run.write_json("summary.json", summary)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    runkit.add_dataclass_arguments(parser, RecognitionTask, title="task")
+    runkit.add_dataclass_arguments(
+        parser, AgentConfig, RECOGNITION_DEFAULTS, title="agent (paper defaults)"
+    )
+    runkit.add_run_arguments(parser)
+    # One-step episodes come by the thousand: record fewer of them in full than the gridworld.
+    parser.set_defaults(log_every=100)
+    return parser
+
+
+def main(argv=None) -> dict:
+    args = build_parser().parse_args(argv)
+    try:
+        task = runkit.dataclass_from_args(RecognitionTask, args)
+        config = runkit.agent_config(args)
+    except ValueError as error:
+        raise SystemExit(f"error: {error}") from error
+    run = runkit.RunFolder(args.out, "recognition")
+    summary = train(task, config, run, args, progress=not args.quiet)
+    runkit.write_summary(args, run, summary)
+    keys = ("accuracy", "n_states", "n_nodes", "avg_depth", "phases", "sri", "wall_seconds")
+    print(
+        " ".join(
+            f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}"
+            for k in keys
+        )
+    )
+    print(f"run folder: {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()
