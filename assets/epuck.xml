@@ -96,7 +96,7 @@
 
       <!-- Second ring (not on the real e-puck; an extension board on its top):
            the same eight directions, at the top plate (z = 0.048), tilted up 30 deg.
-           Its rays pass above any object lower than the robot (the goal, 0.04 m)
+           Its rays pass above any object lower than the robot (the goal, 0.045 m)
            and hit the tall ones (obstacle 0.12 m, walls 0.25 m), which is how the
            robot tells the goal from the obstacle (paper, section III.E). -->
       <site name="top0" class="ir_sensor" pos="0.030 -0.010 0.048" zaxis="0.8282 -0.2532 0.5"/>  <!-- yaw  -17 -->

@@ -2,9 +2,9 @@
 
 - Environments: random-action steps per second of the 4x4 gridworld and of
   100-object recognition (one step per episode, reset included), and of the
-  e-puck (:mod:`sim.epuck`), next to MuJoCo alone on the same model: physics
-  steps per second, and the bare render rate of a ``mujoco.Renderer`` for the
-  same 320x240 robot camera.
+  e-puck (:mod:`sim.epuck`) with its physics alone and MuJoCo's bare render
+  of the same 320x240 robot camera, from the e-puck's own
+  :mod:`benchmarks.env_speed`.
 - Learning: decisions per second inside ``learn()`` and wall time of the
   paper's 4x4 gridworld experiment (Fig. 1, the defaults of
   scripts/train_gridworld.py), of 100-object recognition (one image per object,
@@ -13,10 +13,19 @@
   decisions of every phase over the whole ``learn()`` call (codebook fitting
   included) and, separately, over the phases after the first one (the steady
   learning rate, without the codebook and the first phase).
+
+Profile one ``learn()`` (cProfile, sorted by own time)::
+
+    python -m benchmarks.learning --profile gridworld
+    python -m benchmarks.learning --profile recognition --top 30
 """
 
 from __future__ import annotations
 
+import argparse
+import cProfile
+import io
+import pstats
 import sys
 import time
 from pathlib import Path
@@ -29,7 +38,6 @@ from benchmarks.memory import PhaseProbe
 TARGET_GRIDWORLD_SECONDS = 30.0
 TARGET_RECOGNITION_SECONDS = 120.0
 TARGET_EPUCK_DECISIONS_PER_SECOND = 150.0
-EPUCK_CAMERA_SIZE = (320, 240)
 
 
 def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
@@ -63,37 +71,15 @@ def epuck_agent_settings() -> dict:
     return dict(EPUCK_AGENT_DEFAULTS)
 
 
-def epuck_rates(n_steps: int) -> dict:
-    """E-puck env steps/s against MuJoCo physics alone and the bare 320x240 camera render."""
-    from sim.epuck import ROBOT_CAMERA
-    from sim.rendering import import_mujoco
+def epuck_rates(steps: int, rounds: int) -> dict:
+    """E-puck env steps/s, its physics macro-step alone and MuJoCo's bare 320x240 camera render.
 
-    mujoco = import_mujoco()
-    env = make_epuck_env()
-    try:
-        step_rate = env_steps_per_second(env, n_steps)
-        model, data = env.unwrapped.model, env.unwrapped.data
-        n_physics = 20 * n_steps
-        started = time.perf_counter()
-        for _ in range(n_physics):
-            mujoco.mj_step(model, data)
-        physics_rate = n_physics / (time.perf_counter() - started)
-        width, height = EPUCK_CAMERA_SIZE
-        renderer = mujoco.Renderer(model, height, width)
-        try:
-            renderer.update_scene(data, ROBOT_CAMERA)
-            renderer.render()  # the first frame pays for uploading the textures
-            started = time.perf_counter()
-            for _ in range(n_steps):
-                renderer.update_scene(data, ROBOT_CAMERA)
-                renderer.render()
-            render_rate = n_steps / (time.perf_counter() - started)
-        finally:
-            renderer.close()
-    finally:
-        env.close()
-    return {"env_steps_per_second": step_rate, "physics_steps_per_second": physics_rate,
-            "bare_render_per_second": render_rate}
+    Measured by :func:`benchmarks.env_speed.measure` (the e-puck's own benchmark:
+    the three interleaved over ``rounds``, medians reported).
+    """
+    from benchmarks.env_speed import measure
+
+    return measure(steps, rounds, seed=0)
 
 
 def timed_learning(agent, env) -> dict:
@@ -116,6 +102,46 @@ def timed_learning(agent, env) -> dict:
     }
 
 
+def paper_gridworld():
+    """The paper's 4x4 gridworld (Fig. 1) with the step limit of scripts/train_gridworld.py."""
+    from gymnasium.wrappers import TimeLimit
+
+    from sim.gridworld import VisualGridworldEnv
+
+    return TimeLimit(VisualGridworldEnv(), max_episode_steps=100)
+
+
+def recognition_agent(**settings):
+    """The agent of the recognition runs: 8 candidates, 5 codewords, r = 10, seed 0."""
+    from learner import SaccadeTreeAgent
+
+    return SaccadeTreeAgent(seed=0, n_candidates=8, n_codewords=5, radius=10, **settings)
+
+
+def profile_learning(task: str, top: int = 25) -> str:
+    """cProfile of one ``learn()`` on ``task`` ("gridworld" or "recognition"), sorted by own time."""
+    from learner import SaccadeTreeAgent
+    from sim.recognition import ObjectRecognitionEnv
+
+    if task == "gridworld":
+        env, agent = paper_gridworld(), SaccadeTreeAgent(seed=0)
+    elif task == "recognition":
+        env, agent = ObjectRecognitionEnv(n_objects=100), recognition_agent()
+    else:
+        raise ValueError(f"task must be 'gridworld' or 'recognition', got {task!r}")
+    profiler = cProfile.Profile()
+    started, started_cpu = time.perf_counter(), time.process_time()
+    profiler.enable()
+    agent.learn(env)
+    profiler.disable()
+    wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
+    stream = io.StringIO()
+    stream.write(f"learn() on {task}: {wall:.2f} s wall, {cpu:.2f} s CPU (under the profiler), "
+                 f"{sum(r['steps'] for r in agent.curve_)} decisions, {agent.summary()}\n")
+    pstats.Stats(profiler, stream=stream).sort_stats("tottime").print_stats(top)
+    return stream.getvalue()
+
+
 def recognition_accuracy(agent, env) -> float:
     """Greedy accuracy over every class's first view."""
     right = 0
@@ -127,15 +153,12 @@ def recognition_accuracy(agent, env) -> float:
 
 def run(quick: bool = False, epuck_available: bool = True) -> dict:
     """Throughput sections; returns ``{"data", "rows", "checks"}`` for :mod:`benchmarks.run`."""
-    from gymnasium.wrappers import TimeLimit
-
     from learner import SaccadeTreeAgent
-    from sim.gridworld import VisualGridworldEnv
     from sim.recognition import ObjectRecognitionEnv
 
     n_steps = 500 if quick else 5000
     rows, checks, data = [], [], {}
-    gridworld = TimeLimit(VisualGridworldEnv(), max_episode_steps=100)
+    gridworld = paper_gridworld()
     n_objects = 10 if quick else 100
     started = time.perf_counter()
     recognition = ObjectRecognitionEnv(n_objects=n_objects)
@@ -148,16 +171,14 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
             "steps/s", f"reset + step; building the env took {data['recognition_env_seconds']:.1f} s"),
     ]
     if epuck_available:
-        epuck = epuck_rates(100 if quick else 1000)
+        epuck = epuck_rates(50 if quick else 300, 2 if quick else 5)
         data["epuck"] = epuck
+        rates = epuck["rates_per_second"]
         rows += [
-            row("environments", "e-puck env step (physics + 320x240 render)", epuck["env_steps_per_second"],
-                "steps/s"),
-            row("environments", "e-puck: MuJoCo physics alone", epuck["physics_steps_per_second"],
-                "mj_step/s"),
-            row("environments", "e-puck: bare mujoco.Renderer, 320x240 robot camera",
-                epuck["bare_render_per_second"], "frames/s",
-                f"env step = {epuck['bare_render_per_second'] / epuck['env_steps_per_second']:.1f}x a bare render"),
+            row("environments", "e-puck env step (physics + 320x240 camera image)", rates["env_step"], "steps/s"),
+            row("environments", "e-puck physics macro-step alone (simulate)", rates["physics"], "steps/s"),
+            row("environments", "e-puck: bare mujoco.Renderer, 320x240 robot camera", rates["bare_render"],
+                "frames/s", f"env step / bare render = {epuck['env_over_bare_render']:.2f}"),
         ]
 
     quick_settings = {"max_episodes": 20, "max_iterations": 3} if quick else {}
@@ -170,7 +191,7 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
     if not quick:
         checks.append(check("4x4 gridworld learn() wall time (s)", grid["wall_seconds"],
                             f"< {TARGET_GRIDWORLD_SECONDS:.0f}", grid["wall_seconds"] < TARGET_GRIDWORLD_SECONDS))
-    agent = SaccadeTreeAgent(seed=0, n_candidates=8, n_codewords=5, radius=10, **quick_settings)
+    agent = recognition_agent(**quick_settings)
     rec = timed_learning(agent, recognition)
     rec["accuracy"] = recognition_accuracy(agent, recognition.unwrapped)
     data["recognition_learning"] = rec
@@ -198,3 +219,15 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
                             f">= {TARGET_EPUCK_DECISIONS_PER_SECOND:.0f}",
                             rate >= TARGET_EPUCK_DECISIONS_PER_SECOND))
     return {"data": data, "rows": rows, "checks": checks}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description="Profile one learn() with cProfile.")
+    parser.add_argument("--profile", choices=("gridworld", "recognition"), required=True)
+    parser.add_argument("--top", type=int, default=25, help="functions to list (default 25)")
+    args = parser.parse_args(argv)
+    print(profile_learning(args.profile, args.top))
+
+
+if __name__ == "__main__":
+    main()

@@ -84,12 +84,10 @@ def growth_after_tree_stops(phases: list[dict]) -> dict:
 
 def _gridworld_training(overrides: dict) -> dict:
     """Learn the paper's 4x4 gridworld in this process; runs in the child."""
-    from gymnasium.wrappers import TimeLimit
-
+    from benchmarks.learning import paper_gridworld
     from learner import SaccadeTreeAgent
-    from sim.gridworld import VisualGridworldEnv
 
-    env = TimeLimit(VisualGridworldEnv(), max_episode_steps=100)
+    env = paper_gridworld()
     before = rss_megabytes()
     probe = PhaseProbe()
     agent = SaccadeTreeAgent(seed=0, **overrides)
@@ -131,7 +129,7 @@ def in_fresh_process(function, *args):
 
 def run(quick: bool = False, epuck_available: bool = True) -> dict:
     """The memory section; returns ``{"data", "rows", "checks"}`` for :mod:`benchmarks.run`."""
-    short = {"max_episodes": 10, "max_iterations": 2} if quick else {"max_iterations": 3}
+    short = {"max_episodes": 10, "max_iterations": 2} if quick else {"max_iterations": 2}
     long_run = {**LONG_RUN, "max_episodes": 20, "max_iterations": 8} if quick else LONG_RUN
     data = {"gridworld_long": in_fresh_process(_gridworld_training, long_run)}
     for label, cache in (("cache on", {}), ("cache off", {"cache_size": 0})):
@@ -157,15 +155,15 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
         )
     if epuck_available:
         epuck_run = {"max_episodes": 3, "max_iterations": 1} if quick else {"max_episodes": 10, "max_iterations": 3}
-        try:
-            data["epuck"] = in_fresh_process(_epuck_training, epuck_run)
-        except Exception as error:  # the e-puck env is still being written by another helper
-            rows.append(row("memory", "e-puck run", float("nan"), "", f"skipped: {type(error).__name__}: {error}"))
-        else:
-            epuck = data["epuck"]
-            rows.append(row("memory", f"e-puck {epuck_run}: peak RSS", epuck["peak_rss_mb"], "MiB",
-                            f"{len(epuck['phases'])} phases, RSS per phase "
-                            + ", ".join(f"{p['rss_mb']:.0f}" for p in epuck["phases"])))
+        # the e-puck script turns the cache off; on, every camera image adds new words
+        for label, cache in (("cache off", {}), ("cache on", {"cache_size": 200_000})):
+            data[f"epuck_{label}"] = epuck = in_fresh_process(_epuck_training, {**epuck_run, **cache})
+            phases = epuck["phases"]
+            rows.append(row(
+                "memory", f"e-puck {epuck_run}, {label}: peak RSS", epuck["peak_rss_mb"], "MiB",
+                f"RSS {phases[0]['rss_mb']:.1f} -> {phases[-1]['rss_mb']:.1f} MiB over {len(phases)} phases, "
+                f"{epuck['decisions']} decisions, {epuck['perception']['cache_hits']} cache hits, "
+                f"learn() {epuck['wall_seconds']:.0f} s"))
     checks = [
         check(f"gridworld RSS change over {growth['stable_phases']} phases after the tree stopped (MiB)",
               growth["rss_change_mb"], f"<= {TARGET_STABLE_GROWTH_MB:.0f}",

@@ -10,7 +10,10 @@ whole ``n x n`` image). Both are measured on the same natural scenes
 - (b) one decision of a tree of depth :data:`TREE_DEPTH`: a Saccade-Tree whose
   every internal node looks at a random FOA and has a child for every word
   (so each decision reads exactly ``TREE_DEPTH`` FOAs), against an RLVC tree of
-  the same depth of presence tests (one full pass per decision).
+  the same depth of presence tests (one full pass per decision). The
+  Saccade-Tree decides on the scenes and on :data:`VIEWS` transformed views of
+  each, so that its cost is averaged over many scanpaths. A Saccade-Tree
+  learned on a 4x4 gridworld of 320x240 scenes is timed alongside.
 
 :func:`foa_lower_bound` compares the project's FOA extraction with OpenCV's
 SIFT ``detectAndCompute`` on the same pre-cut grey crops, with OpenCV's default
@@ -30,7 +33,7 @@ from learner.foa import FoaExtractor, valid_centre_ranges
 from learner.history import History
 from learner.percept import Percept
 from learner.tree import PresenceTest, SaccadeTest, SaccadeTree
-from sim.scenes import load_scene
+from sim.scenes import load_scene, transformed_views
 
 SIZES = ((160, 120), (320, 240), (640, 480), (1280, 960))
 SCENES = ("astronaut", "chelsea", "coffee", "brick")
@@ -39,6 +42,7 @@ N_CODEWORDS = 5
 TREE_DEPTH = 3
 LEARNED_SIZE = (320, 240)
 FOAS_PER_IMAGE = 20
+VIEWS = 5
 #: Targets of issue 6.
 TARGET_RATIO_320 = 30.0
 TARGET_SCALE_GROWTH = 0.20
@@ -92,72 +96,68 @@ def _pixels_per_call(extractor: FoaExtractor, calls: list) -> tuple[float, float
     return pixels / len(calls), extractions / len(calls)
 
 
-def perception_per_decision(codebook: Codebook, scenes: tuple[str, ...], rounds: int, seed: int = 0) -> dict:
+def learned_saccade_tree(quick: bool, seed: int = 0):
+    """A Saccade-Tree learned (paper defaults) on a 4x4 gridworld whose cells show 320x240 scenes.
+
+    Every cell shows its own scene, the first 16 of :func:`sim.scenes.list_scenes`
+    at :data:`LEARNED_SIZE`. Returns the agent, the free cells' images and what
+    learning took.
+    """
+    from gymnasium.wrappers import TimeLimit
+
+    from learner import SaccadeTreeAgent
+    from sim.gridworld import VisualGridworldEnv
+    from sim.scenes import list_scenes
+
+    images = np.stack([load_scene(name, LEARNED_SIZE) for name in list_scenes()[:16]])
+    env = TimeLimit(VisualGridworldEnv(images=images), max_episode_steps=100)
+    started = time.perf_counter()
+    agent = SaccadeTreeAgent(seed=seed, max_episodes=20 if quick else 100).learn(env)
+    grid = env.unwrapped
+    cells = [grid.cell_image(cell) for cell in grid.free_cells()]
+    return agent, cells, {**agent.summary(), "learn_seconds": time.perf_counter() - started}
+
+
+def perception_per_decision(codebook: Codebook, scenes: tuple[str, ...], rounds: int, quick: bool,
+                            seed: int = 0) -> dict:
     """Sections (a) and (b) at every size of :data:`SIZES`, all timed side by side in one :func:`compare`."""
+    from learner.measures import perception_cost_per_decision
+
     rng = np.random.default_rng(seed)
     extractor = FoaExtractor(codebook, RADIUS, cache_size=0)
     batches, pixels = {}, {}
     for width, height in SIZES:
-        images = [load_scene(name, (width, height)) for name in scenes]
+        originals = [load_scene(name, (width, height)) for name in scenes]
+        views = originals + [view for image in originals for view in transformed_views(image, VIEWS, rng)]
         xs, ys = valid_centre_ranges(width, height, RADIUS)
         foas = [
             (image, int(rng.integers(xs.start, xs.stop)), int(rng.integers(ys.start, ys.stop)))
-            for image in images
+            for image in originals
             for _ in range(FOAS_PER_IMAGE)
         ]
         saccade_tree = random_saccade_tree(width, height, TREE_DEPTH, N_CODEWORDS + 1, rng)
         calls = {
             "foa": [lambda foa=foa: extractor.word(*foa) for foa in foas],
-            "full_pass": [lambda image=image: extractor.bag_of_words(image) for image in images],
-            # as many decisions as FOAs above, so that each batch takes a similar time
-            "saccade_tree": _decisions(saccade_tree, extractor, images * (FOAS_PER_IMAGE // TREE_DEPTH)),
-            "rlvc_tree": _decisions(presence_tree(TREE_DEPTH, N_CODEWORDS, rng), extractor, images),
+            "full_pass": [lambda image=image: extractor.bag_of_words(image) for image in originals],
+            # each view decided on a few times, so that the batch takes as long as the FOAs above
+            "saccade_tree": _decisions(saccade_tree, extractor, views * max(1, FOAS_PER_IMAGE // (TREE_DEPTH * (1 + VIEWS)))),
+            "rlvc_tree": _decisions(presence_tree(TREE_DEPTH, N_CODEWORDS, rng), extractor, originals),
         }
         for kind, kind_calls in calls.items():
             name = f"{kind}@{width}x{height}"
             batches[name] = batch(kind_calls)
             pixels[name] = _pixels_per_call(extractor, kind_calls)
+    agent, cells, learned = learned_saccade_tree(quick, seed)
+    batches["learned_saccade_tree"] = (lambda: perception_cost_per_decision(agent, cells), len(cells))
+    cost = perception_cost_per_decision(agent, cells)
+    pixels["learned_saccade_tree"] = (cost["pixels"], cost["extractions"])
     timings = compare(batches, rounds)
-    return {
+    measured = {
         name: {**timings[name], "pixels": pixels[name][0], "extractions": pixels[name][1]}
         for name in batches
     }
-
-
-def learned_trees(rounds: int, quick: bool, seed: int = 0) -> dict:
-    """(b) with learned trees: Saccade-Tree and RLVC learned on a 4x4 gridworld of 320x240 scenes.
-
-    Every cell shows its own scene (the first 16 of :func:`sim.scenes.list_scenes`
-    at :data:`LEARNED_SIZE`); each agent learns with the paper's defaults and
-    ``seed``, then its greedy decisions on the free cells' images are timed with
-    the cache off (:func:`learner.measures.perception_cost_per_decision`), the two
-    agents taking turns.
-    """
-    from gymnasium.wrappers import TimeLimit
-
-    from learner import RLVCAgent, SaccadeTreeAgent
-    from learner.measures import perception_cost_per_decision
-    from sim.gridworld import VisualGridworldEnv
-    from sim.scenes import list_scenes
-
-    images = np.stack([load_scene(name, LEARNED_SIZE) for name in list_scenes()[:16]])
-    settings = {"seed": seed, "max_episodes": 20 if quick else 100}
-    agents, found = {}, {}
-    for method, agent_class in (("saccade_tree", SaccadeTreeAgent), ("rlvc", RLVCAgent)):
-        env = TimeLimit(VisualGridworldEnv(images=images), max_episode_steps=100)
-        started = time.perf_counter()
-        agents[method] = agent = agent_class(**settings).learn(env)
-        found[method] = {**agent.summary(), "learn_seconds": time.perf_counter() - started}
-    grid = env.unwrapped
-    cells = [grid.cell_image(cell) for cell in grid.free_cells()]
-    for method, agent in agents.items():
-        found[method].update(perception_cost_per_decision(agent, cells))
-    timings = compare(
-        {method: (lambda agent=agent: perception_cost_per_decision(agent, cells), len(cells))
-         for method, agent in agents.items()},
-        rounds,
-    )
-    return {method: {**found[method], **timings[method]} for method in agents}
+    measured["learned_saccade_tree"]["learned"] = learned
+    return measured
 
 
 def foa_lower_bound(codebook: Codebook, scenes: tuple[str, ...], rounds: int, seed: int = 1) -> dict:
@@ -210,10 +210,9 @@ def run(quick: bool = False, sections=("perception", "foa-bound")) -> dict:
     codebook = fit_codebook(SCENES)
     rows, checks, data = [], [], {"scenes": list(scenes), "rounds": rounds}
     if "perception" in sections:
-        data["perception"] = measured = perception_per_decision(codebook, scenes, rounds)
-        data["learned"] = learned = learned_trees(rounds, quick)
-        rows += _perception_rows(measured) + _learned_rows(learned)
-        checks += _perception_checks(measured, learned)
+        data["perception"] = measured = perception_per_decision(codebook, scenes, rounds, quick)
+        rows += _perception_rows(measured)
+        checks += _perception_checks(measured)
     if "foa-bound" in sections:
         data["foa_bound"] = bound = foa_lower_bound(codebook, scenes, rounds)
         timings, threads = bound["timings"], bound["default_threads"]
@@ -250,30 +249,24 @@ def _perception_rows(measured: dict) -> list[dict]:
                 f"{rlvc['pixels']:.0f} px, cpu {rlvc['cpu_median'] * 1e3:.1f} ms; "
                 f"{rlvc['best'] / saccade['best']:.1f}x Saccade-Tree"),
         ]
+    learned = measured["learned_saccade_tree"]
+    found = learned["learned"]
+    rows.append(row(
+        "perception", "(b) learned Saccade-Tree decision, 4x4 gridworld of 320x240 scenes",
+        learned["best"] * 1e3, "ms",
+        f"{learned['pixels']:.0f} px in {learned['extractions']:.2f} FOAs, cpu {learned['cpu_median'] * 1e3:.2f} ms; "
+        f"{found['n_states']} states, depth {found['avg_depth']:.2f}; RLVC's decision at 320x240 is "
+        f"{measured['rlvc_tree@320x240']['best'] / learned['best']:.1f}x"))
     return rows
 
 
-def _learned_rows(learned: dict) -> list[dict]:
-    size = "x".join(map(str, LEARNED_SIZE))
-    rows = []
-    for method, title in (("saccade_tree", "Saccade-Tree"), ("rlvc", "RLVC")):
-        found = learned[method]
-        rows.append(row(
-            "perception", f"(b) learned {title} decision, 4x4 gridworld of scenes, {size}",
-            found["best"] * 1e3, "ms",
-            f"{found['pixels']:.0f} px in {found['extractions']:.2f} extractions; {found['n_states']} states, "
-            f"depth {found['avg_depth']:.2f}, learned in {found['learn_seconds']:.0f} s"))
-    rows[-1]["note"] += f"; {learned['rlvc']['best'] / learned['saccade_tree']['best']:.1f}x Saccade-Tree"
-    return rows
-
-
-def _perception_checks(measured: dict, learned: dict) -> list[dict]:
+def _perception_checks(measured: dict) -> list[dict]:
     ratio = measured["rlvc_tree@320x240"]["best"] / measured["saccade_tree@320x240"]["best"]
     one_foa = measured["full_pass@320x240"]["best"] / measured["foa@320x240"]["best"]
     growth = measured["saccade_tree@1280x960"]["best"] / measured["saccade_tree@160x120"]["best"] - 1
-    learned_ratio = learned["rlvc"]["best"] / learned["saccade_tree"]["best"]
+    learned_ratio = measured["rlvc_tree@320x240"]["best"] / measured["learned_saccade_tree"]["best"]
     return [
-        check("320x240: RLVC / Saccade-Tree time per decision (learned trees)", learned_ratio,
+        check("320x240: RLVC / learned Saccade-Tree time per decision", learned_ratio,
               f">= {TARGET_RATIO_320:.0f}", learned_ratio >= TARGET_RATIO_320),
         check(f"320x240: RLVC / Saccade-Tree time per decision (trees of depth {TREE_DEPTH})", ratio,
               f">= {TARGET_RATIO_320:.0f}", ratio >= TARGET_RATIO_320),

@@ -94,7 +94,7 @@ class FoaExtractor:
 
         Python's keyed 64-bit ``hash`` of the bytes (SipHash, with a random key per
         process) and CRC-32: two different images share a key with probability
-        about 2^-96, and the pair costs about a quarter of a BLAKE2b digest, which
+        about 2^-96, and the pair costs less than half a BLAKE2b digest, which
         was the largest single cost of ``learn()`` on the gridworld (docs/performance.md).
         """
         data = image.tobytes()

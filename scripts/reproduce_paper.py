@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -88,12 +89,15 @@ class Profile:
     fig3_iterations: int
     tabular_episodes: int
     scene_views: int
+    fig7a_episodes: int
     fig7a_iterations: int
     fig7b_episodes: int
     fig7b_iterations: int
     recognition_objects: int
     recognition_episodes: int
     recognition_iterations: int
+    codebook_images: int = 0
+    """Images for the codebook's k-means; 0: each task's default (gridworld 40, recognition 100)."""
 
 
 PROFILES = {
@@ -105,7 +109,8 @@ PROFILES = {
         fig3_iterations=30,
         tabular_episodes=100,
         scene_views=5,
-        fig7a_iterations=30,
+        fig7a_episodes=100,
+        fig7a_iterations=20,
         fig7b_episodes=500,
         fig7b_iterations=30,
         recognition_objects=100,
@@ -114,18 +119,20 @@ PROFILES = {
     ),
     "quick": Profile(
         seeds=(0, 1),
-        gridworld_episodes=40,
-        gridworld_iterations=4,
-        fig3_episodes=40,
+        gridworld_episodes=20,
+        gridworld_iterations=3,
+        fig3_episodes=10,
         fig3_iterations=1,
-        tabular_episodes=40,
+        tabular_episodes=30,
         scene_views=2,
+        fig7a_episodes=5,
         fig7a_iterations=1,
-        fig7b_episodes=40,
+        fig7b_episodes=20,
         fig7b_iterations=1,
-        recognition_objects=6,
-        recognition_episodes=100,
+        recognition_objects=5,
+        recognition_episodes=60,
         recognition_iterations=3,
+        codebook_images=10,
     ),
 }
 
@@ -144,14 +151,18 @@ class Job:
 # ----------------------------------------------------------------------------- jobs
 
 
+def agent_config(job: Job, **settings) -> AgentConfig:
+    """The job's seed and the profile's codebook size over the given settings."""
+    if job.profile.codebook_images:
+        settings["codebook_images"] = job.profile.codebook_images
+    return AgentConfig(seed=job.seed, **settings)
+
+
 def gridworld_config(job: Job, **settings) -> AgentConfig:
     profile = job.profile
-    return AgentConfig(
-        seed=job.seed,
-        max_episodes=settings.pop("max_episodes", profile.gridworld_episodes),
-        max_iterations=settings.pop("max_iterations", profile.gridworld_iterations),
-        **settings,
-    )
+    settings.setdefault("max_episodes", profile.gridworld_episodes)
+    settings.setdefault("max_iterations", profile.gridworld_iterations)
+    return agent_config(job, **settings)
 
 
 def gridworld_run(task, config) -> tuple:
@@ -325,6 +336,7 @@ def run_fig7a(job: Job) -> dict:
         radius=50,
         n_codewords=5,
         extractor="f2" if method == "rlvc" else job.variant,
+        max_episodes=job.profile.fig7a_episodes,
         max_iterations=job.profile.fig7a_iterations,
     )
     return gridworld_run(task, config)[2]
@@ -339,14 +351,16 @@ def run_fig7b(job: Job) -> dict:
     task = train_coil.RecognitionTask(
         image_source="scenes", n_objects=16, n_views=job.profile.scene_views
     )
-    config = AgentConfig(
-        seed=job.seed,
-        radius=50,
-        n_codewords=5,
-        extractor=job.variant,
-        max_episodes=job.profile.fig7b_episodes,
-        max_iterations=job.profile.fig7b_iterations,
-        codebook_images=train_coil.RECOGNITION_DEFAULTS["codebook_images"],
+    config = agent_config(
+        job,
+        **{
+            **train_coil.RECOGNITION_DEFAULTS,
+            "radius": 50,
+            "n_codewords": 5,
+            "extractor": job.variant,
+            "max_episodes": job.profile.fig7b_episodes,
+            "max_iterations": job.profile.fig7b_iterations,
+        },
     )
     return recognition_run(task, config)
 
@@ -354,11 +368,13 @@ def run_fig7b(job: Job) -> dict:
 def run_recognition(job: Job) -> dict:
     profile = job.profile
     task = train_coil.RecognitionTask(n_objects=profile.recognition_objects)
-    config = AgentConfig(
-        seed=job.seed,
-        max_episodes=profile.recognition_episodes,
-        max_iterations=profile.recognition_iterations,
-        codebook_images=train_coil.RECOGNITION_DEFAULTS["codebook_images"],
+    config = agent_config(
+        job,
+        **{
+            **train_coil.RECOGNITION_DEFAULTS,
+            "max_episodes": profile.recognition_episodes,
+            "max_iterations": profile.recognition_iterations,
+        },
     )
     return recognition_run(task, config)
 
@@ -413,7 +429,9 @@ def run_jobs(jobs: list[Job], n_workers: int) -> list[dict]:
     # Longest first (a 100-object recognition takes the longest), so the pool ends together.
     order = sorted(range(len(jobs)), key=lambda i: -_expected_cost(jobs[i]))
     results: list[dict | None] = [None] * len(jobs)
-    with ProcessPoolExecutor(max_workers=n_workers) as pool:
+    # "spawn": a forked child of a process that already ran OpenCV can deadlock in its thread pool.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n_workers, mp_context=context) as pool:
         futures = {pool.submit(run_job, jobs[i]): i for i in order}
         for done, future in enumerate(as_completed(futures)):
             results[futures[future]] = _report(future.result(), done, len(jobs))
@@ -480,12 +498,13 @@ def save(figure, path: Path) -> None:
 class Report:
     """Collects results.md's sections and draws the figures into the output folder."""
 
-    def __init__(self, records, out: Path, profile_name: str, seeds):
-        self.records, self.out = records, out
+    def __init__(self, records, out: Path, profile_name: str, profile: Profile):
+        self.records, self.out, self.profile = records, out, profile
         self.lines = [
             "# Saccade-Tree: the paper's section III reproduced",
             "",
-            f"Mode `{profile_name}`, seeds {', '.join(map(str, seeds))}; mean ± std (population) "
+            f"Mode `{profile_name}`, seeds {', '.join(map(str, profile.seeds))}; "
+            "mean ± std (population) "
             "over seeds. Images: the project's generated COIL-100 stand-in objects and the "
             "scikit-image natural scenes (SPEC.md 6), not the paper's own images.",
             "",
@@ -726,7 +745,10 @@ class Report:
         figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
         for panel, key in zip(axes, keys, strict=True):
             bars(panel, ["f1", "f2", "RLVC"], [found[(v, key)] for v in variants], key)
-        figure.suptitle("Fig. 7a: 4x4 grid of natural scenes, 5 views, r = 50, 5 codewords")
+        figure.suptitle(
+            f"Fig. 7a: 4x4 grid of natural scenes, {self.profile.scene_views} views, "
+            "r = 50, 5 codewords"
+        )
         save(figure, self.out / "fig7a.png")
         rows = []
         for variant in variants:
@@ -779,7 +801,7 @@ class Report:
         figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
         for panel, key in zip(axes, keys[:3], strict=True):
             bars(panel, ["f1", "f2"], [found[(v, key)] for v in variants], key)
-        figure.suptitle("Fig. 7b: recognition of 16 scenes x 5 views")
+        figure.suptitle(f"Fig. 7b: recognition of 16 scenes x {self.profile.scene_views} views")
         save(figure, self.out / "fig7b.png")
         rows = [
             (f"{v}: {k}", "bar chart" if k != "accuracy" else "n/a", mean_std(found[(v, k)]))
@@ -873,7 +895,7 @@ def main(argv=None) -> Path:
     (out / "results.json").write_text(
         json.dumps({"profile": asdict(profile), "runs": records}, indent=1)
     )
-    report = Report(records, out, profile_name, profile.seeds)
+    report = Report(records, out, profile_name, profile)
     for experiment in EXPERIMENTS:
         if report.done(experiment):
             getattr(report, experiment)()

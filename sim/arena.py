@@ -6,9 +6,10 @@ the goal have different heights and then infrared sensors return different value
 (SPEC.md section 4). Here:
 
 - interior 1.0 m x 1.0 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
-  each carrying one photo (``assets/textures/wall_*.png``), the floor another;
+  each carrying one photo (``assets/textures/wall_*.png``, a 2:1 crop shown on a 4:1
+  face, so stretched twice as much across as up), the floor another;
 - the obstacle, 0.16 m x 0.16 m x 0.12 m (tall), in the middle;
-- the goal, 0.15 m x 0.15 m x 0.04 m (low, lower than the robot's 0.048 m top), flush
+- the goal, 0.15 m x 0.15 m x 0.045 m (low, lower than the robot's 0.048 m top), flush
   in the +x/+y corner.
 
 Why the goal is the low box and the walls are 0.25 m: the robot's IR rays rise from
@@ -46,7 +47,7 @@ WALL_HEIGHT = 0.25
 WALL_THICKNESS = 0.02
 OBSTACLE_SIZE = (0.16, 0.16, 0.12)
 """Full extents (m) of the tall obstacle in the middle."""
-GOAL_SIZE = (0.15, 0.15, 0.04)
+GOAL_SIZE = (0.15, 0.15, 0.045)
 """Full extents (m) of the low goal box flush in the +x/+y corner."""
 GOAL_RGBA = (0.95, 0.78, 0.05, 1.0)
 OBSTACLE_RGBA = (0.12, 0.3, 0.85, 1.0)

@@ -45,12 +45,19 @@ IR_RANGE = 0.07
 within it reads ``IR_RANGE`` (the e-puck's IR range, NOTES.md)."""
 CONTACT_SENSORS = ("ps0", "ps1", "ps2", "ps5", "ps6", "ps7")
 """Main-ring sensors that watch the front half, where driving forward makes contact."""
-CONTACT_MARGIN = 0.004
-"""A contact sensor "touches" when its ray meets something within this distance (m,
-along the ray) of the body's surface."""
-SETTLE_STEPS = 5
-"""Physics steps with the wheels commanded to rest at the end of every macro-step."""
-START_CLEARANCE = 0.03
+HIT_DISTANCE = 0.04
+"""A contact sensor reports a hit when it reads at most this distance (m; Webots value
+~160). The sensors sit 4-6 mm inside the body, so this is 34-36 mm from the body's
+surface: single rays 17-44 deg apart first see a box corner that the body grazes only
+within 33 mm (the largest of 22 662 measured grazing contacts), so no contact
+happens unseen."""
+CHECK_EVERY = 2
+"""Physics steps between IR checks during a forward move (8 ms, at most 1 mm)."""
+SETTLE_STEPS = 15
+"""Physics steps (60 ms) with the wheels commanded to rest at the end of every
+macro-step, and after placing the robot at reset: the robot is at rest (residual
+speeds below 0.03 rad/s) whenever it is observed."""
+START_CLEARANCE = 0.05
 """Least gap (m) between the robot's body and any wall, the obstacle or the goal at
 the start of an episode."""
 RECOMMENDED_MAX_EPISODE_STEPS = 100
@@ -71,74 +78,80 @@ def _box_gap(x: float, y: float, centre: tuple[float, ...], size: tuple[float, .
 class EpuckServoEnv(gymnasium.Env):
     """Drive a simulated e-puck to the goal box, seeing the arena through its camera.
 
-    The arena (``sim/arena.py``, paper Fig. 8) is a 1 m x 1 m room whose four walls
-    and floor carry natural photos, with a tall blue obstacle (0.12 m) in the middle
-    and a low yellow goal box (0.04 m) in the +x/+y corner. The robot is the e-puck of
-    ``assets/epuck.xml`` (Webots E-puck PROTO dimensions), driven by two velocity-
-    servoed wheels.
+    The arena (``sim/arena.py``, paper section III.E and Fig. 8) is a 1 m x 1 m room
+    whose four walls and floor carry natural photos, with a tall blue obstacle
+    (0.12 m) in the middle and a low yellow goal box (0.045 m) flush in the +x/+y
+    corner. The robot is ``assets/epuck.xml`` (Webots E-puck PROTO dimensions) on two
+    velocity-servoed wheels.
 
     Action Space
-        ``Discrete(3)``; each action is one macro-step of the wheel controller
-        followed by ``SETTLE_STEPS`` physics steps at rest:
+        ``Discrete(3)`` (``ACTION_NAMES``); each action is one macro-step of the wheel
+        controller, then ``SETTLE_STEPS`` (10) physics steps with the wheels told to
+        stop, so every observation is taken at rest:
 
-        - 0 ``turn-left``: wheels at -w/+w for ``turn_angle`` (default 30 deg) of
-          yaw, ideal yaw rate ``2 w r / axle``;
+        - 0 ``turn-left``: wheels at -w/+w until wheel odometry gives ``turn_angle``
+          (default 30 deg) of yaw; 28 steps of 4 ms. The body turns 29.3 deg
+          (measured; about 2 % is lost to wheel slip while the wheels speed up);
         - 1 ``turn-right``: the same, clockwise;
         - 2 ``forward``: both wheels at +w for ``forward_distance`` (default
-          0.05 m), ideal speed ``w r``.
+          0.05 m); 100 steps. The body moves 49.7 mm (measured).
 
-        w is the largest speed up to 6.28 rad/s that fits a whole number of 4 ms
-        physics steps. Defaults: 27 steps per turn, 100 per forward move. The
-        measured yaw change and distance are within 2 % of the nominal values.
+        w is the largest wheel speed up to the e-puck's 6.28 rad/s that covers the
+        move in whole 4 ms physics steps (6.08 rad/s turning, 6.25 rad/s forward).
 
     Observation Space
         ``Dict`` with
-        ``"image"``: ``Box(0, 255, (240, 320, 3), uint8)``, the robot camera
-        (``epuck/epuck_camera``, 0.038 m ahead of the axle, 0.028 m up, vertical
-        field 37.05 deg, i.e. the e-puck's 0.84 rad horizontal field) after the
-        macro-step;
-        ``"ir"``: ``Box(0, IR_RANGE, (16,), float32)``, rangefinder distances (m,
-        along each ray, from the sensor to the first surface; ``IR_RANGE`` when
-        nothing is within 0.07 m) in the order ``ps0..ps7, top0..top7``.
+
+        - ``"image"``: ``Box(0, 255, (240, 320, 3), uint8)``, the robot camera
+          (``epuck/epuck_camera``: 0.038 m ahead of the axle, 0.028 m up, looking
+          along the heading, vertical field 37.05 deg = the e-puck's 0.84 rad
+          horizontal field at 4:3);
+        - ``"ir"``: ``Box(0, IR_RANGE, (16,), float32)``, rangefinder distances in
+          metres along each ray from the sensor to the first surface, ``IR_RANGE``
+          (0.07 m, the e-puck's useful range) when nothing is nearer; order
+          ``IR_SENSOR_NAMES`` = ``ps0..ps7`` (the e-puck ring, z = 0.033 m, 9.2 deg
+          up) then ``top0..top7`` (a second ring on the top plate, z = 0.048 m,
+          30 deg up, same directions).
 
     Rewards
-        Decided from the IR readings alone (the paper's "the robot uses its infrared
-        sensors to understand whether it hits the obstacle or the goal"), checked
-        after every physics step of a ``forward`` move (0.5 mm of travel at most):
-        a contact sensor (``ps0, ps1, ps2, ps5, ps6, ps7``) touches when its reading
-        is within ``CONTACT_MARGIN`` (4 mm) of the body's surface along its ray.
-        The touching sensor nearest to its surface decides: if the top-ring sensor
-        of the same direction sees something within ``IR_RANGE``, the object is tall
-        (the obstacle or a wall): reward -1; otherwise it is the low goal: +1.
-        0 for every other step. See :meth:`sensed_contact`.
+        From the IR readings only (paper: "the robot uses its infrared sensors to
+        understand whether it hits the obstacle or the goal"), checked after every
+        4 ms physics step of a ``forward`` move (at most 0.5 mm of travel). A hit is
+        sensed when a front-half sensor (``CONTACT_SENSORS`` = ps0, ps1, ps2, ps5,
+        ps6, ps7) reads at most ``HIT_DISTANCE`` (0.04 m). The nearest of them
+        decides what was hit: if the top-ring sensor of the same direction sees
+        something within ``IR_RANGE`` the object is tall, the obstacle or a wall,
+        reward -1; if the top ring sees nothing there, the object is lower than the
+        robot, the goal, reward +1. Any other step: 0. See :meth:`sensed_contact`.
 
     Starting State
-        Position uniform over the floor at least ``START_CLEARANCE`` (0.03 m) from
+        Position uniform over the floor at least ``START_CLEARANCE`` (0.05 m) from
         every wall, the obstacle and the goal (rejection sampling), yaw uniform in
-        [-pi, pi), wheels at rest; all drawn from ``self.np_random``.
+        [-pi, pi), at rest; drawn from ``self.np_random``. ``reset(options={"pose":
+        (x, y, yaw)})`` starts at a given pose instead (for tests and evaluation).
 
     Episode End
-        Terminated at the first sensed contact (goal, obstacle or wall): the robot
-        stops there. Truncation is left to the ``TimeLimit`` wrapper
-        (``max_episode_steps`` at registration; ``RECOMMENDED_MAX_EPISODE_STEPS``
-        = 100).
+        Terminated when a hit is sensed (goal, obstacle or wall); the robot stops
+        where it sensed it, 13-36 mm from the object. Truncation is left to the
+        ``TimeLimit`` wrapper: register with ``max_episode_steps``
+        (``RECOMMENDED_MAX_EPISODE_STEPS`` = 100).
 
     Info
-        ``pose``: ``np.array([x, y, yaw])`` (m, m, rad); ``ir``: the IR readings;
-        ``contacts``: sorted ``(robot_geom, other_geom)`` name pairs that MuJoCo has
-        in contact now, floor contacts of the wheels and skids included; ``time``:
-        simulated seconds; ``event``: ``"goal"``, ``"obstacle"``, ``"wall"`` or
-        None. Goal against tall object comes from the sensors; which tall object
-        (``"obstacle"`` or ``"wall"``, which look alike to IR) is named from the
-        simulator's geometry, for evaluation only.
+        ``pose``: ``np.array([x, y, yaw])`` (m, m, rad); ``ir``: the readings of the
+        observation; ``contacts``: sorted ``(robot_geom, other_geom)`` name pairs
+        MuJoCo has in contact now (the wheels' and skids' floor contacts included);
+        ``time``: simulated seconds; ``event``: ``"goal"``, ``"obstacle"``,
+        ``"wall"`` or None. Goal against tall object is what the sensors said; which
+        tall object (the IR rings cannot tell the obstacle from a wall) is named
+        from the simulator's geometry, for evaluation only.
 
     Arguments
         render_mode : None or ``"rgb_array"``
-            ``"rgb_array"``: :meth:`render` returns a 240x320 overhead view.
+            With ``"rgb_array"``, :meth:`render` returns a 240x320 overhead view.
         turn_angle : float
-            Yaw change of a turn macro-step (rad), in (0, pi]. Default 30 deg.
+            Odometry yaw of a turn macro-step (rad), in (0, pi]. Default 30 deg.
         forward_distance : float
-            Travel of a forward macro-step (m), in (0, 0.25]. Default 0.05 m.
+            Odometry travel of a forward macro-step (m), in (0, 0.25]. Default 0.05.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -171,8 +184,8 @@ class EpuckServoEnv(gymnasium.Env):
         self._turn_speed = (
             self.turn_angle * AXLE_LENGTH / (2 * WHEEL_RADIUS * self._turn_steps * timestep)
         )
-        self._forward_steps = math.ceil(
-            self.forward_distance / (MAX_WHEEL_SPEED * WHEEL_RADIUS * timestep)
+        self._forward_steps = CHECK_EVERY * math.ceil(
+            self.forward_distance / (MAX_WHEEL_SPEED * WHEEL_RADIUS * timestep * CHECK_EVERY)
         )
         self._forward_speed = self.forward_distance / (
             WHEEL_RADIUS * self._forward_steps * timestep
@@ -185,12 +198,15 @@ class EpuckServoEnv(gymnasium.Env):
         self._contact_indices = np.array([IR_SENSOR_NAMES.index(n) for n in CONTACT_SENSORS])
         self._contact_addresses = self._ir_addresses[self._contact_indices]
         self._top_indices = self._contact_indices + len(MAIN_RING)
-        self._surface_distances = self._distances_to_body_surface(CONTACT_SENSORS)
-        self._touch_distances = self._surface_distances + CONTACT_MARGIN
         self._free_joint = self.model.joint(f"{ROBOT_PREFIX}/").id
         self._qpos_address = int(self.model.jnt_qposadr[self._free_joint])
         self._robot_root = self.model.body(f"{ROBOT_PREFIX}/").id
         self._chassis_geom = self.model.geom(f"{ROBOT_PREFIX}/chassis_collision").id
+        self._boxes = [
+            (item.position, item.size)
+            for item in arena_objects()
+            if item.name in ("obstacle", "goal")
+        ]
         self._tall_geoms = {
             item.name: self.model.geom(item.name).id
             for item in arena_objects()
@@ -209,26 +225,7 @@ class EpuckServoEnv(gymnasium.Env):
         self._scene_option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
         self._has_reset = False
 
-    # ----------------------------------------------------------------- geometry
-    def _distances_to_body_surface(self, names: tuple[str, ...]) -> np.ndarray:
-        """Distance along each sensor's ray from the sensor to the body cylinder."""
-        data = mujoco.MjData(self.model)
-        mujoco.mj_resetData(self.model, data)
-        mujoco.mj_kinematics(self.model, data)
-        chassis = self.model.body(f"{ROBOT_PREFIX}/chassis").id
-        centre = data.xpos[chassis]
-        distances = []
-        for name in names:
-            site = self.model.site(f"{ROBOT_PREFIX}/{name}").id
-            origin = data.site_xpos[site] - centre
-            direction = data.site_xmat[site].reshape(3, 3)[:, 2]
-            # Solve |origin_xy + t direction_xy| = BODY_RADIUS for t > 0.
-            a = direction[:2] @ direction[:2]
-            b = 2 * origin[:2] @ direction[:2]
-            c = origin[:2] @ origin[:2] - BODY_RADIUS**2
-            distances.append((-b + math.sqrt(b * b - 4 * a * c)) / (2 * a))
-        return np.array(distances)
-
+    # ----------------------------------------------------------------- sensing
     def sensed_contact(self, ir: np.ndarray) -> str | None:
         """Classify what the IR readings say the robot touches.
 
@@ -239,27 +236,32 @@ class EpuckServoEnv(gymnasium.Env):
 
         Returns
         -------
-        ``"goal"`` (a low object: the top ring sees nothing there), ``"tall"`` (the
-        obstacle or a wall) or None (no contact sensor within ``CONTACT_MARGIN`` of
-        the body's surface).
+        str or None
+            None when no sensor of ``CONTACT_SENSORS`` reads at most
+            ``HIT_DISTANCE``. Otherwise the nearest such sensor decides: ``"tall"``
+            (the obstacle or a wall) when the top-ring sensor of its direction reads
+            less than ``IR_RANGE``, else ``"goal"`` (lower than the robot).
         """
         ir = np.asarray(ir, dtype=float)
         if ir.shape != (len(IR_SENSOR_NAMES),):
             raise ValueError(f"ir must have shape ({len(IR_SENSOR_NAMES)},), got {ir.shape}")
         readings = ir[self._contact_indices]
-        touching = readings <= self._touch_distances
-        if not touching.any():
+        nearest = int(np.argmin(readings))
+        if readings[nearest] > HIT_DISTANCE:
             return None
-        gaps = np.where(touching, readings - self._surface_distances, np.inf)
-        nearest = int(np.argmin(gaps))
         return "tall" if ir[self._top_indices[nearest]] < IR_RANGE else "goal"
 
     def _any_touching(self) -> bool:
-        readings = self.data.sensordata[self._contact_addresses]
-        return bool(((readings >= 0.0) & (readings <= self._touch_distances)).any())
+        # Runs every CHECK_EVERY physics steps: plain floats beat numpy at this size.
+        readings = self.data.sensordata[self._contact_addresses].tolist()
+        return any(0.0 <= reading <= HIT_DISTANCE for reading in readings)
 
-    def _read_ir(self) -> np.ndarray:
-        """Current readings (float64), clipped to ``IR_RANGE``; misses read ``IR_RANGE``."""
+    def read_ir(self) -> np.ndarray:
+        """The current IR readings, as in the observation but float64 (m).
+
+        MuJoCo's rangefinders read -1 when their ray hits nothing; that and anything
+        beyond ``IR_RANGE`` reads ``IR_RANGE``.
+        """
         readings = self.data.sensordata[self._ir_addresses]
         return np.where(readings < 0.0, IR_RANGE, np.minimum(readings, IR_RANGE))
 
@@ -290,80 +292,109 @@ class EpuckServoEnv(gymnasium.Env):
         return "obstacle" if nearest == "obstacle" else "wall"
 
     # ---------------------------------------------------------------- episodes
+    def _clearance(self, x: float, y: float) -> float:
+        """Gap (m) between the body at (x, y) and the nearest wall, obstacle or goal."""
+        to_walls = ARENA_SIZE / 2 - max(abs(x), abs(y))
+        to_boxes = min(_box_gap(x, y, centre, size) for centre, size in self._boxes)
+        return min(to_walls, to_boxes) - BODY_RADIUS
+
     def _sample_start(self) -> tuple[float, float, float]:
-        keep_out = BODY_RADIUS + START_CLEARANCE
-        low, high = -ARENA_SIZE / 2 + keep_out, ARENA_SIZE / 2 - keep_out
-        boxes = [
-            (item.position, item.size)
-            for item in arena_objects()
-            if item.name in ("obstacle", "goal")
-        ]
+        half = ARENA_SIZE / 2 - BODY_RADIUS - START_CLEARANCE
         while True:
-            x, y = self.np_random.uniform(low, high, size=2)
-            if all(_box_gap(x, y, centre, size) >= keep_out for centre, size in boxes):
+            x, y = self.np_random.uniform(-half, half, size=2)
+            if self._clearance(x, y) >= START_CLEARANCE:
                 return float(x), float(y), float(self.np_random.uniform(-math.pi, math.pi))
 
-    def place_robot(self, x: float, y: float, yaw: float) -> None:
-        """Put the robot at rest at ``(x, y)`` (m) with heading ``yaw`` (rad).
-
-        For tests and scripted evaluation; ``reset`` calls it with a random pose.
-        """
+    def _place_robot(self, x: float, y: float, yaw: float) -> None:
         mujoco.mj_resetData(self.model, self.data)
         address = self._qpos_address
         self.data.qpos[address : address + 3] = (x, y, 0.0)
-        self.data.qpos[address + 3 : address + 7] = (
-            math.cos(yaw / 2),
-            0.0,
-            0.0,
-            math.sin(yaw / 2),
-        )
+        self.data.qpos[address + 3 : address + 7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
+        # Let the wheels and skids settle into their contacts, then restart the clock.
+        mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
+        self.data.time = 0.0
         mujoco.mj_forward(self.model, self.data)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode at a random free pose, or at ``options["pose"]``.
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds ``self.np_random`` (Gymnasium convention).
+        options : dict, optional
+            ``{"pose": (x, y, yaw)}`` (m, m, rad) places the robot there, at rest;
+            the body must lie inside the arena without overlapping the obstacle or
+            the goal.
+        """
         super().reset(seed=seed)
-        self.place_robot(*self._sample_start())
+        unknown = set(options or {}) - {"pose"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; the only one is 'pose'")
+        if options and "pose" in options:
+            x, y, yaw = (float(value) for value in options["pose"])
+            if not all(math.isfinite(value) for value in (x, y, yaw)):
+                raise ValueError(f"pose must be finite, got {options['pose']!r}")
+            if self._clearance(x, y) < 0.0:
+                raise ValueError(
+                    f"pose {options['pose']!r} puts the body outside the arena or into the "
+                    f"obstacle or the goal; choose (x, y) at least {BODY_RADIUS} m clear of them"
+                )
+        else:
+            x, y, yaw = self._sample_start()
+        self._place_robot(x, y, yaw)
         self._has_reset = True
-        ir = self._read_ir()
+        ir = self.read_ir()
         return self._observation(ir), self._info(ir, None)
 
-    def step(self, action):
+    def simulate(self, action) -> str | None:
+        """Run the physics of one macro-step, without rendering or episode bookkeeping.
+
+        :meth:`step` is this plus the observation; call it directly for image-free
+        rollouts (e.g. a baseline on the true pose, or timing the physics).
+
+        Returns
+        -------
+        str or None
+            What the IR rule sensed during the move: ``"goal"``, ``"tall"`` or None
+            (see :meth:`sensed_contact`).
+        """
         if not self._has_reset:
-            raise RuntimeError("call reset() before step()")
+            raise RuntimeError("call reset() before step() or simulate()")
         if not self.action_space.contains(action):
             raise ValueError(
                 f"action must be 0 (turn-left), 1 (turn-right) or 2 (forward), got {action!r}"
             )
-        action = int(action)
-        if action == FORWARD:
-            wheel_speeds, steps = (self._forward_speed, self._forward_speed), self._forward_steps
-        else:
-            sign = 1.0 if action == TURN_LEFT else -1.0
-            wheel_speeds = (-sign * self._turn_speed, sign * self._turn_speed)
-            steps = self._turn_steps
-
         sensed = None
-        self.data.ctrl[:] = wheel_speeds  # (left, right)
-        for _ in range(steps):
-            mujoco.mj_step(self.model, self.data)
-            # Only forward motion brings the round body to an object. sensordata holds
-            # the readings taken during the step just made (at its start); the full
-            # classification runs only when a contact sensor is close (cheap test).
-            if action == FORWARD and self._any_touching():
-                sensed = self.sensed_contact(self._read_ir())
-                if sensed is not None:
+        if int(action) == FORWARD:
+            self.data.ctrl[:] = self._forward_speed  # (left, right)
+            for _ in range(self._forward_steps // CHECK_EVERY):
+                mujoco.mj_step(self.model, self.data, nstep=CHECK_EVERY)
+                # Only forward motion brings the round body to an object. sensordata
+                # holds the readings taken during the last step (at its start); the
+                # full rule runs only when a contact sensor is close.
+                if self._any_touching():
+                    sensed = self.sensed_contact(self.read_ir())
                     break
+        else:
+            sign = 1.0 if int(action) == TURN_LEFT else -1.0
+            self.data.ctrl[:] = (-sign * self._turn_speed, sign * self._turn_speed)
+            mujoco.mj_step(self.model, self.data, nstep=self._turn_steps)
         self.data.ctrl[:] = 0.0
         if sensed is None:
             mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
         mujoco.mj_forward(self.model, self.data)  # sensors and contacts of the final state
+        return sensed
 
+    def step(self, action):
+        sensed = self.simulate(action)
         if sensed == "goal":
             event, reward = "goal", 1.0
         elif sensed == "tall":
             event, reward = self._nearest_tall_object(), -1.0
         else:
             event, reward = None, 0.0
-        ir = self._read_ir()
+        ir = self.read_ir()
         return self._observation(ir), reward, event is not None, False, self._info(ir, event)
 
     # ------------------------------------------------------------ observations

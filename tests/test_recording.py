@@ -71,12 +71,37 @@ ARENA = [
         "rgba": [0, 1, 0, 1],
     },
 ]
-TREE = {
+TREE = {  # the JSON form of SaccadeTree.to_dict()
     "root": 0,
+    "next_id": 3,
     "nodes": [
-        {"id": 0, "test": {"kind": "saccade", "x": 40, "y": 30}, "children": {"0": 1, "5": 2}},
-        {"id": 1, "test": None, "children": {}},
-        {"id": 2, "test": None, "children": {}},
+        {
+            "id": 0,
+            "parent": None,
+            "depth": 0,
+            "test": {"kind": "saccade", "x": 40, "y": 30},
+            "children": [[0, 1], [5, 2]],
+            "visits": [[0, 7], [5, 3]],
+            "candidates": [],
+        },
+        {
+            "id": 1,
+            "parent": 0,
+            "depth": 1,
+            "test": None,
+            "children": [],
+            "visits": [],
+            "candidates": [{"kind": "saccade", "x": 12, "y": 50}],
+        },
+        {
+            "id": 2,
+            "parent": 0,
+            "depth": 1,
+            "test": None,
+            "children": [],
+            "visits": [],
+            "candidates": [{"kind": "history", "lag": 1, "of": "action"}],
+        },
     ],
 }
 
@@ -109,7 +134,7 @@ class TinyRun:
         self, callback: CallbackList, phase: int, kind: str, stop_after: int | None = None
     ) -> None:
         rng = self.rng
-        pose = np.array([rng.uniform(-0.9, 0.3), rng.uniform(-0.9, 0.9), rng.uniform(-3, 3)])
+        pose = np.array([rng.uniform(-0.2, 0.55), rng.uniform(-0.9, 0.9), rng.uniform(-1, 1)])
         total = 0.0
         for step in range(self.max_steps):
             if stop_after is not None and step == stop_after:
@@ -378,6 +403,7 @@ def test_a_file_cut_anywhere_reads_back_a_prefix(recorded, tmp_path):
 CHILD = """
 import sys
 sys.path[:0] = [{root!r}, {tests!r}]
+import dataclasses
 import time
 from learner.events import CallbackList, POLICY
 from recording import McapRecorder
@@ -388,7 +414,9 @@ callback = CallbackList([recorder])
 for _ in range(3):
     run.run_episode(callback, 0, POLICY)
     print("flushed", run.episodes[-1].steps, run.episodes[-1].episode_return, flush=True)
-run.run_episode(callback, 0, POLICY, stop_after=7)
+for event in run.steps[:7]:  # a fourth episode, never ended
+    run.time_ns += 1
+    callback.on_step(dataclasses.replace(event, time_ns=run.time_ns, episode=3))
 print("mid-episode", flush=True)
 time.sleep(60)
 """

@@ -1,0 +1,295 @@
+"""EpuckServoEnv (sim/epuck.py): the contract, the macro-steps and the IR hit rule."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.utils.env_checker import check_env
+
+from sim.epuck import (
+    ACTION_NAMES,
+    FORWARD,
+    HIT_DISTANCE,
+    IR_RANGE,
+    START_CLEARANCE,
+    TURN_LEFT,
+    TURN_RIGHT,
+    EpuckServoEnv,
+)
+from sim.rendering import import_mujoco
+
+mujoco = import_mujoco()
+
+OBJECTS = ("wall_north", "wall_east", "wall_south", "wall_west", "obstacle", "goal")
+
+
+@pytest.fixture(scope="module")
+def env():
+    environment = EpuckServoEnv()
+    yield environment
+    environment.close()
+
+
+def wrap(angle):
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def kind(object_name):
+    return "goal" if object_name == "goal" else "tall"
+
+
+def gaps_to_objects(env):
+    """Distance (m) from the robot's body to every wall, the obstacle and the goal."""
+    chassis = env.model.geom("epuck/chassis_collision").id
+    return {
+        name: mujoco.mj_geomDistance(
+            env.model, env.data, chassis, env.model.geom(name).id, 0.5, None
+        )
+        for name in OBJECTS
+    }
+
+
+def touched_objects(env):
+    geoms = {env.model.geom(name).id: name for name in OBJECTS}
+    return {
+        geoms[geom]
+        for contact in env.data.contact[: env.data.ncon]
+        for geom in (contact.geom1, contact.geom2)
+        if geom in geoms
+    }
+
+
+def test_check_env_passes_without_warnings():
+    # A spec lets check_env also build the env in its other render modes.
+    spec = EnvSpec(
+        "SaccadeTree/EpuckServo-v0", entry_point="sim.epuck:EpuckServoEnv", max_episode_steps=100
+    )
+    environment = gymnasium.make(spec, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(environment.unwrapped)
+    environment.close()
+
+
+def test_observation_info_and_render(env):
+    observation, info = env.reset(seed=3)
+    assert observation in env.observation_space
+    assert observation["image"].shape == (240, 320, 3) and observation["image"].dtype == np.uint8
+    assert observation["image"].std() > 10  # textured walls and floor, not a blank frame
+    assert set(info) == {"pose", "ir", "contacts", "time", "event"}
+    np.testing.assert_array_equal(info["ir"], observation["ir"])
+    assert info["pose"].shape == (3,) and info["event"] is None and info["time"] == 0.0
+    floor_contacts = {pair for pair in info["contacts"] if pair[1] == "floor"}
+    assert {robot for robot, _ in floor_contacts} == {
+        "epuck/left_wheel_collision", "epuck/right_wheel_collision",
+        "epuck/front_skid", "epuck/rear_skid",
+    }  # fmt: skip
+    overhead = EpuckServoEnv(render_mode="rgb_array")
+    overhead.reset(seed=3)
+    view = overhead.render()
+    assert view.shape == (240, 320, 3) and view.dtype == np.uint8
+    assert not np.array_equal(view, observation["image"])
+    overhead.close()
+    assert ACTION_NAMES == ("turn-left", "turn-right", "forward")
+
+
+def test_new_arrays_every_step(env):
+    observation, info = env.reset(seed=4)
+    image, ir, pose = observation["image"].copy(), observation["ir"].copy(), info["pose"].copy()
+    next_observation, _, _, _, next_info = env.step(TURN_LEFT)
+    assert next_observation["image"] is not observation["image"]
+    np.testing.assert_array_equal(observation["image"], image)  # untouched by the step
+    np.testing.assert_array_equal(observation["ir"], ir)
+    np.testing.assert_array_equal(info["pose"], pose)
+    assert not np.array_equal(next_observation["image"], image)  # 30 deg changes the view
+
+
+def test_same_seed_same_images_and_rewards():
+    runs = []
+    for _ in range(2):
+        environment = EpuckServoEnv()
+        observation, _ = environment.reset(seed=11)
+        images, rewards = [observation["image"]], []
+        for action in (FORWARD, TURN_LEFT, FORWARD, TURN_RIGHT, FORWARD):
+            observation, reward, terminated, _, _ = environment.step(action)
+            images.append(observation["image"])
+            rewards.append(reward)
+            if terminated:
+                break
+        runs.append((images, rewards))
+        environment.close()
+    (images_a, rewards_a), (images_b, rewards_b) = runs
+    assert rewards_a == rewards_b and len(images_a) == len(images_b)
+    for image_a, image_b in zip(images_a, images_b, strict=True):
+        np.testing.assert_array_equal(image_a, image_b)
+
+
+def test_starts_are_clear_and_spread(env):
+    poses = []
+    for seed in range(40):
+        _, info = env.reset(seed=seed)
+        assert min(gaps_to_objects(env).values()) >= START_CLEARANCE - 1e-3
+        assert env.sensed_contact(info["ir"]) is None
+        poses.append(info["pose"])
+    poses = np.array(poses)
+    assert poses[:, 0].std() > 0.15 and poses[:, 1].std() > 0.15 and poses[:, 2].std() > 1.0
+
+
+@pytest.mark.parametrize(
+    ("action", "expected_yaw"), [(TURN_LEFT, 29.9), (TURN_RIGHT, -29.9), (FORWARD, 0.0)]
+)
+def test_actions_do_what_they_say(env, action, expected_yaw):
+    _, info = env.reset(options={"pose": (-0.3, -0.3, 0.4)})
+    start = info["pose"]
+    _, reward, terminated, _, info = env.step(action)
+    assert (reward, terminated, info["event"]) == (0.0, False, None)
+    moved = info["pose"][:2] - start[:2]
+    assert math.degrees(wrap(info["pose"][2] - start[2])) == pytest.approx(expected_yaw, abs=0.3)
+    heading = np.array([math.cos(start[2]), math.sin(start[2])])
+    along = moved @ heading
+    across = moved @ np.array([-heading[1], heading[0]])
+    expected_distance = 0.0498 if action == FORWARD else 0.0
+    assert along == pytest.approx(expected_distance, abs=5e-4)
+    assert abs(across) < 5e-4
+    assert info["time"] > 0.0
+
+
+@pytest.mark.parametrize(
+    ("pose", "event", "reward"),
+    [
+        ((0.2, 0.2, math.pi / 4), "goal", 1.0),  # facing the goal's corner edge
+        ((0.25, 0.42, 0.0), "goal", 1.0),  # facing its west face, beside the north wall
+        ((-0.25, 0.0, 0.0), "obstacle", -1.0),
+        ((0.0, -0.25, math.pi / 2), "obstacle", -1.0),
+        ((-0.25, -0.3, math.pi), "wall", -1.0),
+        ((0.3, -0.3, -math.pi / 2), "wall", -1.0),
+    ],
+)
+def test_sensors_tell_goal_from_obstacle_as_contacts_do(env, pose, event, reward):
+    _, info = env.reset(options={"pose": pose})
+    for _ in range(20):
+        _, step_reward, terminated, truncated, info = env.step(FORWARD)
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert (info["event"], step_reward) == (event, reward)
+    assert not touched_objects(env)  # sensed before the body touches anything
+    gaps = gaps_to_objects(env)
+    nearest = min(gaps, key=gaps.get)
+    assert kind(nearest) == kind(event) and gaps[nearest] < HIT_DISTANCE
+    # Drive on through the sensed hit: the body then touches the kind the IR named.
+    env.data.ctrl[:] = 6.0
+    for _ in range(200):
+        mujoco.mj_step(env.model, env.data)
+        if touched_objects(env):
+            break
+    assert {kind(name) for name in touched_objects(env)} == {kind(event)}
+
+
+def grazing_starts(count, rng):
+    """Poses 7 cm before a convex box corner, heading past it at a random side offset:
+    the contacts single IR rays see last."""
+    corners = [(0.08, 0.08), (-0.08, 0.08), (0.08, -0.08), (-0.08, -0.08), (0.35, 0.35)]
+    starts = []
+    while len(starts) < count:
+        corner = np.array(corners[len(starts) % len(corners)])
+        heading = rng.uniform(-math.pi, math.pi)
+        direction = np.array([math.cos(heading), math.sin(heading)])
+        side = np.array([-direction[1], direction[0]])
+        x, y = corner - 0.07 * direction + rng.uniform(-0.037, 0.037) * side
+        inside_obstacle = max(abs(x), abs(y)) < 0.08 + 0.04
+        inside_goal = min(x, y) > 0.35 - 0.04
+        if not (inside_obstacle or inside_goal or max(abs(x), abs(y)) > 0.46):
+            starts.append((x, y, heading))
+    return starts
+
+
+def test_no_contact_goes_unsensed(env):
+    """Driving straight, the IR rule fires before any contact, and names the kind of
+    an object within its hit distance of the body: from random starts and from starts
+    that graze the obstacle's and the goal's corners."""
+    object_geoms = [env.model.geom(name).id for name in OBJECTS]
+    rng = np.random.default_rng(5)
+    starts = [env.reset(seed=seed)[1]["pose"] for seed in range(10)] + grazing_starts(30, rng)
+    for start in starts:
+        env.reset(options={"pose": start})
+        env.data.ctrl[:] = 6.25
+        sensed = None
+        while sensed is None:
+            mujoco.mj_step(env.model, env.data)
+            contact_geoms = env.data.contact.geom[: env.data.ncon]
+            assert not np.isin(contact_geoms, object_geoms).any(), f"unsensed from {start}"
+            sensed = env.sensed_contact(env.read_ir())
+        gaps = gaps_to_objects(env)
+        assert any(kind(name) == sensed and gap <= HIT_DISTANCE for name, gap in gaps.items())
+
+
+def test_ir_rule_on_handmade_readings(env):
+    far = np.full(16, IR_RANGE)
+    assert env.sensed_contact(far) is None
+    goal = far.copy()
+    goal[0] = 0.02  # ps0 close, top0 sees nothing
+    assert env.sensed_contact(goal) == "goal"
+    tall = goal.copy()
+    tall[8] = 0.025  # top0 sees it too
+    assert env.sensed_contact(tall) == "tall"
+    behind = far.copy()
+    behind[3] = behind[11] = 0.005  # ps3/top3 look backwards: not a hit while driving forward
+    assert env.sensed_contact(behind) is None
+    nearest_decides = tall.copy()
+    nearest_decides[7] = 0.01  # ps7 nearer than ps0, and top7 sees nothing
+    assert env.sensed_contact(nearest_decides) == "goal"
+
+
+def test_goal_is_reached_within_the_recommended_episode_length(env):
+    """A pose-aware scripted driver reaches the goal from starts all over the arena."""
+
+    def drive_to(pose, target):
+        error = wrap(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2])
+        if abs(error) > math.radians(15):
+            return TURN_LEFT if error > 0 else TURN_RIGHT
+        return FORWARD
+
+    starts = [(-0.4, -0.4, 0.0), (0.4, -0.4, 3.0), (-0.4, 0.4, -1.5), (0.1, -0.3, 2.0)]
+    for start in starts:
+        _, info = env.reset(options={"pose": start})
+        # Round the obstacle by the nearer free corner, then head for the goal.
+        via = (0.3, -0.3) if start[0] - start[1] > 0 else (-0.3, 0.3)
+        targets = [via, (0.22, 0.22), (0.425, 0.425)]
+        steps, terminated = 0, False
+        while not terminated and steps < 100:
+            if len(targets) > 1 and math.dist(info["pose"][:2], targets[0]) < 0.06:
+                targets.pop(0)
+            _, reward, terminated, _, info = env.step(drive_to(info["pose"], targets[0]))
+            steps += 1
+        assert (info["event"], reward) == ("goal", 1.0), f"start {start}: {info['event']}"
+        assert steps < 80
+
+
+def test_bad_arguments_raise_clear_errors(env):
+    with pytest.raises(ValueError, match="render_mode"):
+        EpuckServoEnv(render_mode="human")
+    with pytest.raises(ValueError, match="turn_angle"):
+        EpuckServoEnv(turn_angle=0.0)
+    with pytest.raises(ValueError, match="forward_distance"):
+        EpuckServoEnv(forward_distance=-0.05)
+    fresh = EpuckServoEnv()
+    with pytest.raises(RuntimeError, match="reset"):
+        fresh.step(FORWARD)
+    fresh.close()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(3)
+    with pytest.raises(ValueError, match="shape"):
+        env.sensed_contact(np.zeros(8))
+    with pytest.raises(ValueError, match="pose"):
+        env.reset(options={"pose": (0.0, 0.0, 0.0)})  # inside the obstacle
+    with pytest.raises(ValueError, match="pose"):
+        env.reset(options={"pose": (0.49, 0.0, 0.0)})  # through the east wall
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"start": (0.0, 0.0, 0.0)})

@@ -1,0 +1,86 @@
+"""scripts/reproduce_paper.py --quick end to end, and per-seed results that do not depend on --jobs."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+sys.path.insert(0, str(SCRIPTS))
+
+import reproduce_paper  # noqa: E402
+
+PLOTS = ("fig2", "fig3", "fig3_grid", "fig4", "fig5", "fig5_tree_seed0", "fig7a", "fig7b")
+PLOTS += ("fig6_before_seed0", "fig6_after_seed0")
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    subprocess.run(
+        [sys.executable, str(SCRIPTS / "reproduce_paper.py"), "--quick", "--seeds", "0"]
+        + ["--jobs", "2", "--out", str(out)],
+        check=True,
+        timeout=600,
+    )
+    return out
+
+
+def test_quick_mode_writes_every_plot_and_section(quick_run):
+    for name in PLOTS:
+        path = quick_run / f"{name}.png"
+        assert path.is_file() and path.stat().st_size > 1000, name
+    text = (quick_run / "results.md").read_text()
+    for title in ("Fig. 2", "Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 7a", "Fig. 7b", "III.C"):
+        assert f"## {title}" in text, title
+    assert "| condition 4: states | 2 |" in text
+    assert "nan" not in text
+
+
+def test_quick_numbers_are_sane(quick_run):
+    runs = json.loads((quick_run / "results.json").read_text())["runs"]
+    experiments = {(r["experiment"], r["variant"]) for r in runs}
+    expected = {(e, v) for e in reproduce_paper.EXPERIMENTS for v in reproduce_paper.VARIANTS[e]}
+    assert experiments == expected
+    for run in runs:
+        result = run["result"]
+        summaries = [result[k] for k in ("saccade_tree", "before") if k in result] or [result]
+        for summary in summaries:
+            assert summary["n_states"] >= 1
+            assert summary["avg_depth"] >= 0
+            assert summary["sri"] >= 0
+            if "policy_optimal_fraction" in summary:
+                assert 0 <= summary["policy_optimal_fraction"] <= 1
+            if "accuracy" in summary:
+                assert 0 <= summary["accuracy"] <= 1
+    by_name = {(r["experiment"], r["variant"]): r["result"] for r in runs}
+    # Two images for 13 cells of two best actions: two leaves under one test (paper III.A).
+    assert by_name[("fig2", "4")]["n_states"] == 2
+    assert by_name[("fig4", "")]["tabular"]["n_states"] == 13
+    assert not by_name[("fig5", "no-history")]["converged"]
+    assert by_name[("fig5", "history")]["has_history_test"]
+
+
+def without_timings(value):
+    if isinstance(value, dict):
+        return {k: without_timings(v) for k, v in value.items() if "seconds" not in k}
+    if isinstance(value, list):
+        return [without_timings(v) for v in value]
+    return value
+
+
+def test_results_do_not_depend_on_the_number_of_processes(tmp_path):
+    profile = replace(reproduce_paper.PROFILES["quick"], seeds=(0, 1))
+    jobs = [reproduce_paper.Job("fig2", "4", seed, profile, str(tmp_path)) for seed in (0, 1)]
+    alone = reproduce_paper.run_jobs(jobs, 1)
+    pooled = reproduce_paper.run_jobs(jobs, 2)
+    assert [without_timings(r) for r in alone] == [without_timings(r) for r in pooled]
+    assert [r["seed"] for r in pooled] == [0, 1]
+
+
+def test_unknown_experiment_is_refused():
+    with pytest.raises(SystemExit, match="unknown experiments"):
+        reproduce_paper.main(["--only", "fig9"])
