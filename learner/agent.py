@@ -137,7 +137,6 @@ class SaccadeTreeAgent:
             self.settle_rounds_ = 0
             self.finished_ = False
             self.converged_ = False
-        self._env_seed = int(self.rng_.integers(2**31 - 1))
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
         bar = tqdm(
             total=bound,
@@ -149,6 +148,9 @@ class SaccadeTreeAgent:
         try:
             while self.call_iteration_ < bound and not self.finished_:
                 self.call_iteration_ += 1
+                # Each iteration reseeds the environment from the agent's own generator,
+                # so a run resumed from a checkpoint continues exactly as it would have.
+                self._env_seed = int(self.rng_.integers(2**31 - 1))
                 self._iterate(env, callback)
                 bar.update(1)
                 bar.set_postfix(

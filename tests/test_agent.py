@@ -135,3 +135,27 @@ def test_rlvc_learns_with_presence_tests(textured_images):
     tests = [n.test for n in agent.tree_.nodes.values() if n.test is not None]
     assert tests and all(t.kind == "presence" for t in tests)
     assert all(set(n.children) <= {0, 1} for n in agent.tree_.nodes.values())
+
+
+def test_a_run_resumed_from_a_checkpoint_ends_exactly_like_an_uninterrupted_one(
+    textured_images, tmp_path
+):
+    settings = {"seed": 5, "max_episodes": 15, "max_iterations": 4}
+    whole = SaccadeTreeAgent(**settings).learn(VisualGridworldEnv(images=textured_images))
+
+    class Crash(Exception):
+        pass
+
+    def checkpoint_then_crash(agent):
+        agent.save(tmp_path / "checkpoint.json")
+        if agent.call_iteration_ == 2:
+            raise Crash
+
+    with pytest.raises(Crash):
+        SaccadeTreeAgent(**settings).learn(
+            VisualGridworldEnv(images=textured_images), on_iteration=checkpoint_then_crash
+        )
+    resumed = SaccadeTreeAgent.load(tmp_path / "checkpoint.json")
+    assert resumed.call_iteration_ == 2
+    resumed.learn(VisualGridworldEnv(images=textured_images), resume=True)
+    assert resumed.to_dict() == whole.to_dict()

@@ -1,0 +1,84 @@
+"""The main job, CI-sized: run folder, MCAP log that pymcap-cli accepts, and --resume after SIGKILL."""
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from learner import SaccadeTreeAgent
+from recording import read_run
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "scripts" / "train_epuck.py"
+TINY = [
+    "--max-episodes", "2", "--max-iterations", "3", "--max-episode-steps", "12",
+    "--eval-starts", "2", "--codebook-images", "15", "--quiet", "--seed", "4",
+]
+
+
+def run_script(*arguments, timeout=240):
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *TINY, *arguments],
+        capture_output=True, text=True, timeout=timeout, check=True, cwd=ROOT,
+    )
+
+
+@pytest.fixture(scope="module")
+def whole_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("epuck") / "run"
+    run_script("--out", str(out), "--log-every", "1")
+    return out
+
+
+def test_run_folder_holds_everything(whole_run):
+    for name in ("config.json", "checkpoint.json", "model.json", "summary.json", "tree.png",
+                 "scanpaths.png", "learning_curve.png", "log.mcap"):
+        assert (whole_run / name).is_file(), name
+    summary = json.loads((whole_run / "summary.json").read_text())
+    for key in ("success_rate", "collision_rate", "random_success_rate", "n_states", "avg_depth",
+                "training_seconds"):
+        assert key in summary
+    SaccadeTreeAgent.load(whole_run / "model.json")
+
+
+def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
+    log = whole_run / "log.mcap"
+    doctor = shutil.which("pymcap-cli")
+    assert doctor, "pymcap-cli is in the test extra"
+    assert subprocess.run([doctor, "doctor", str(log)], capture_output=True).returncode == 0
+    run = read_run(log)
+    steps, poses = run.messages("/agent/step"), run.messages("/tf")
+    assert steps and len(poses) == len(steps)
+    assert all(p.child_frame_id == "epuck" for p in poses)
+    # every pose lies inside the 1 m arena
+    assert all(abs(p.translation.x) < 0.6 and abs(p.translation.y) < 0.6 for p in poses)
+    tree = run.messages("/learner/tree")[-1]
+    assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
+
+
+def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path):
+    out = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, str(SCRIPT), *TINY, "--out", str(out), "--no-log"], cwd=ROOT,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    checkpoint = out / "checkpoint.json"
+    deadline = time.time() + 240
+    while time.time() < deadline and process.poll() is None:
+        if checkpoint.exists() and json.loads(checkpoint.read_text())["progress"]["call_iteration"] == 1:
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    # killed mid-run: the checkpoint is of an unfinished call (iteration 1, or 2 at the latest)
+    assert json.loads(checkpoint.read_text())["progress"]["call_iteration"] in (1, 2)
+    run_script("--out", str(out), "--resume", "--no-log")
+    resumed = json.loads((out / "model.json").read_text())
+    whole = json.loads((whole_run / "model.json").read_text())
+    for key in ("tree", "q_table", "codebook"):
+        assert resumed[key] == whole[key], key
