@@ -407,7 +407,11 @@ class SaccadeTreeAgent:
                 self.finished_ = True
                 return
             self.settle_rounds_ += 1
-        _, stats = self._run_phase(env, POLICY, callback)
+            # Q-learning is off-policy: settling explores with settle_epsilon so that rarely
+            # chosen actions of every state get their values too (SPEC.md 3).
+            _, stats = self._run_phase(env, POLICY, callback, epsilon=config.settle_epsilon)
+        else:
+            _, stats = self._run_phase(env, POLICY, callback)
         self._end_phase(POLICY, stats, callback)
 
     def _refine(self, aliased: list[int], memories: dict[int, LeafMemory]) -> int:
@@ -428,9 +432,10 @@ class SaccadeTreeAgent:
             n_splits += 1
         return n_splits
 
-    def _run_phase(self, env, kind: str, callback: CallbackList):
+    def _run_phase(self, env, kind: str, callback: CallbackList, epsilon: float | None = None):
         """``max_episodes`` episodes; Q-learning in a policy phase, memories in a tree-update phase."""
         config = self.config
+        epsilon = config.epsilon if epsilon is None else epsilon
         memories: dict[int, LeafMemory] = {}
         history = self._history
         returns, successes, abs_deltas, visited = [], 0, [], set()
@@ -447,7 +452,7 @@ class SaccadeTreeAgent:
             while True:
                 state = traversal.leaf
                 action = self.q_table_.select(
-                    state, self.rng_, config.selection, config.epsilon, config.temperature
+                    state, self.rng_, config.selection, epsilon, config.temperature
                 )
                 if kind == TREE_UPDATE:
                     leaf = self.tree_.nodes[state]

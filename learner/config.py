@@ -54,6 +54,9 @@ class AgentConfig:
     settle_tolerance: float = 0.02
     """Q has settled when, in a tree-update phase, every (leaf, action) tried has a mean
     |Delta| below this (SPEC.md 3: no aliasing is not yet a learned policy)."""
+    settle_epsilon: float = 0.5
+    """Exploration rate of those settling policy phases (epsilon-greedy selection): Q-learning is
+    off-policy, so exploring widely there gives every action of every state its value."""
     max_settle_phases: int = 10
     """Bound on the extra policy phases run to let Q settle once no leaf is aliased."""
     codebook_images: int = 40
@@ -107,8 +110,9 @@ class AgentConfig:
             raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate!r}")
         if not 0 <= self.discount <= 1:
             raise ValueError(f"discount must be in [0, 1], got {self.discount!r}")
-        if not 0 <= self.epsilon <= 1:
-            raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon!r}")
+        for name in ("epsilon", "settle_epsilon"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
         if self.temperature <= 0:
             raise ValueError(f"temperature must be positive, got {self.temperature!r}")
         for name in ("aliasing_threshold", "min_gain", "settle_tolerance"):

@@ -10,6 +10,7 @@ import ast
 import dataclasses
 import inspect
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -128,6 +129,9 @@ def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=N
         return None
     from recording import McapRecorder
 
+    # SIGTERM (e.g. a job scheduler's stop) unwinds like Ctrl-C, so the log is closed cleanly.
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+
     path = args.log or run.file("log.mcap")
     if resume and Path(path).exists():
         path = Path(path).with_name(Path(path).stem + f"-resumed-{time.strftime('%H%M%S')}.mcap")
@@ -139,6 +143,10 @@ def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=N
         action_names=action_names,
         allow_overwrite=not resume,
     )
+
+
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)
 
 
 def write_summary(args, run: RunFolder, summary: dict) -> None:

@@ -16,8 +16,10 @@ from recording import read_run
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "scripts" / "train_epuck.py"
 TINY = [
-    "--max-episodes", "2", "--max-iterations", "3", "--max-episode-steps", "12",
+    "--max-episodes", "3", "--max-iterations", "3", "--max-episode-steps", "15",
     "--eval-starts", "2", "--codebook-images", "15", "--quiet", "--seed", "4",
+    # split whenever any TD-error variance shows, so that no run finishes before its last iteration
+    "--mem-threshold", "2", "--aliasing-threshold", "0",
 ]
 
 
@@ -72,7 +74,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path)
     while time.time() < deadline and process.poll() is None:
         if checkpoint.exists() and json.loads(checkpoint.read_text())["progress"]["call_iteration"] == 1:
             break
-        time.sleep(0.05)
+        time.sleep(0.01)
     process.send_signal(signal.SIGKILL)
     process.wait()
     # killed mid-run: the checkpoint is of an unfinished call (iteration 1, or 2 at the latest)
