@@ -73,6 +73,11 @@ def row(section: str, measure: str, value: float, unit: str, note: str = "") -> 
     return {"section": section, "measure": measure, "value": value, "unit": unit, "note": note}
 
 
+def skipped(section: str, measure: str, error: Exception) -> dict:
+    """A row for a measurement that could not run, naming why."""
+    return row(section, measure, float("nan"), "", f"skipped: {type(error).__name__}: {error}")
+
+
 def check(name: str, value: float, target: str, passed: bool) -> dict:
     """One PASS/FAIL target of issue 6."""
     return {"check": name, "value": value, "target": target, "passed": bool(passed)}

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import check, row
+from benchmarks import check, row, skipped
 from benchmarks.memory import PhaseProbe
 
 TARGET_GRIDWORLD_SECONDS = 30.0
@@ -171,7 +171,12 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
             "steps/s", f"reset + step; building the env took {data['recognition_env_seconds']:.1f} s"),
     ]
     if epuck_available:
-        epuck = epuck_rates(50 if quick else 300, 2 if quick else 5)
+        try:
+            epuck = epuck_rates(50 if quick else 300, 2 if quick else 5)
+        except Exception as error:  # the e-puck env is another helper's work in progress
+            rows.append(skipped("environments", "e-puck env", error))
+            epuck_available = False
+    if epuck_available:
         data["epuck"] = epuck
         rates = epuck["rates_per_second"]
         rows += [
@@ -208,6 +213,9 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
         env = make_epuck_env()
         try:
             learned = timed_learning(SaccadeTreeAgent(**settings), env)
+        except Exception as error:
+            rows.append(skipped("learning", "e-puck learn()", error))
+            return {"data": data, "rows": rows, "checks": checks}
         finally:
             env.close()
         data["epuck_learning"] = {**learned, "settings": settings}

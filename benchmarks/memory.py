@@ -17,7 +17,7 @@ import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from benchmarks import check, row
+from benchmarks import check, row, skipped
 from learner.events import Callback
 
 #: Long gridworld run: keeps running policy phases after the tree stops growing.
@@ -157,7 +157,12 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
         epuck_run = {"max_episodes": 3, "max_iterations": 1} if quick else {"max_episodes": 10, "max_iterations": 3}
         # the e-puck script turns the cache off; on, every camera image adds new words
         for label, cache in (("cache off", {}), ("cache on", {"cache_size": 200_000})):
-            data[f"epuck_{label}"] = epuck = in_fresh_process(_epuck_training, {**epuck_run, **cache})
+            try:
+                epuck = in_fresh_process(_epuck_training, {**epuck_run, **cache})
+            except Exception as error:  # the e-puck env is another helper's work in progress
+                rows.append(skipped("memory", f"e-puck run, {label}", error))
+                continue
+            data[f"epuck_{label}"] = epuck
             phases = epuck["phases"]
             rows.append(row(
                 "memory", f"e-puck {epuck_run}, {label}: peak RSS", epuck["peak_rss_mb"], "MiB",

@@ -22,7 +22,7 @@ Scenarios, all with 320 x 240 images (the e-puck camera's size, SPEC.md 4):
   ``scripts/train_epuck.py`` and its arena on ``/arena`` (skipped when the
   e-puck environment cannot be built here).
 
-    python benchmarks/recording_overhead.py              # a few minutes on 2 cores
+    python benchmarks/recording_overhead.py              # about 5-10 minutes on 2 cores
     python benchmarks/recording_overhead.py --quick      # smoke run
 """
 
@@ -193,24 +193,30 @@ def measure(scenario: Scenario, rounds: int, folder: Path) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "--episodes", type=int, default=20, help="max_episodes a phase (default: 20)"
+        "--episodes", type=int, default=10, help="gridworld max_episodes a phase (default: 10)"
+    )
+    parser.add_argument(
+        "--epuck-episodes", type=int, default=5, help="e-puck max_episodes a phase (default: 5)"
     )
     parser.add_argument("--iterations", type=int, default=3, help="max_iterations (default: 3)")
     parser.add_argument("--rounds", type=int, default=3, help="rounds of each variant (default: 3)")
     parser.add_argument("--seed", type=int, default=0, help="agent seed (default: 0)")
     parser.add_argument(
-        "--quick", action="store_true", help="smoke run: 4 episodes, 1 iteration, 1 round"
+        "--quick",
+        action="store_true",
+        help="smoke run: 4 (e-puck 2) episodes, 1 iteration, 1 round",
     )
     args = parser.parse_args()
     if args.quick:
-        args.episodes, args.iterations, args.rounds = 4, 1, 1
+        args.episodes, args.epuck_episodes, args.iterations, args.rounds = 4, 2, 1, 1
 
     print(
-        f"{args.episodes} episodes a phase, {args.iterations} iterations, seed {args.seed}, "
+        f"{args.episodes} gridworld / {args.epuck_episodes} e-puck episodes a phase, "
+        f"{args.iterations} iterations, seed {args.seed}, "
         f"{args.rounds} rounds; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     )
     scenarios = gridworld_scenarios(args.episodes, args.iterations, args.seed)
-    epuck = epuck_scenario(args.episodes, args.iterations, args.seed)
+    epuck = epuck_scenario(args.epuck_episodes, args.iterations, args.seed)
     if isinstance(epuck, str):
         print(f"e-puck skipped: {epuck}")
     else:

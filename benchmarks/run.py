@@ -21,6 +21,7 @@ import os
 import platform
 import sys
 import time
+import traceback
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make the repository root importable
@@ -66,11 +67,16 @@ def machine() -> dict:
 
 
 def epuck_importable() -> tuple[bool, str]:
-    """Whether :mod:`sim.epuck` imports and builds (another helper is finishing it)."""
+    """Whether :mod:`sim.epuck` imports, builds and steps (another helper is finishing it)."""
     try:
         from benchmarks.learning import make_epuck_env
 
-        make_epuck_env().close()
+        env = make_epuck_env()
+        try:
+            env.reset(seed=0)
+            env.step(0)
+        finally:
+            env.close()
     except Exception as error:
         return False, f"{type(error).__name__}: {error}"
     return True, ""
@@ -131,7 +137,12 @@ def run(sections=SECTIONS, quick: bool = False) -> dict:
         parts.append(("memory", lambda: memory.run(quick, epuck_available)))
     for name, function in parts:
         started = time.perf_counter()
-        part = function()
+        try:
+            part = function()
+        except Exception as error:  # keep the other sections' results
+            results["notes"].append(f"section {name} failed: {type(error).__name__}: {error}")
+            traceback.print_exc()
+            continue
         results["seconds"][name] = time.perf_counter() - started
         results["rows"] += part["rows"]
         results["checks"] += part["checks"]

@@ -13,6 +13,7 @@ from collections.abc import Iterable
 import cv2
 import numpy as np
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 
 SIFT_DESCRIPTOR_SIZE = 128
 
@@ -82,7 +83,10 @@ class Codebook:
                 rng.choice(len(descriptors), self.max_descriptors, replace=False)
             ]
         kmeans = KMeans(n_clusters=self.n_codewords, n_init=4, random_state=self.seed)
-        kmeans.fit(descriptors.astype(np.float64))
+        # One BLAS thread: on 2 shared cores the thread pool's start-up cost more than the fit
+        # itself (docs/performance.md), and a fixed thread count keeps the sums in one order.
+        with threadpool_limits(limits=1):
+            kmeans.fit(descriptors.astype(np.float64))
         self.centers_ = kmeans.cluster_centers_.astype(np.float32)
         self._center_norms = np.einsum("ij,ij->i", self.centers_, self.centers_)
         return self
