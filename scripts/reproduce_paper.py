@@ -293,7 +293,7 @@ def run_fig5(job: Job) -> dict:
 
 
 def run_fig6(job: Job) -> dict:
-    """Fig. 5's history grid; after convergence cell 15 shows an unseen object; learning goes on."""
+    """Fig. 5's history grid; after learning, cell 15 shows an unseen object; learning goes on."""
     task = train_gridworld.GridworldTask(shared_cells=FIG5_SHARED_CELLS)
     config = fig5_config(job, history=True)
     agent, env, before = gridworld_run(task, config)
@@ -732,7 +732,7 @@ class Report:
             "Fig. 6: perturbation of cell 15",
             rows,
             [
-                "The Fig. 5 history grid; after convergence cell 15 shows the lowest-numbered "
+                "The Fig. 5 history grid; after learning, cell 15 shows the lowest-numbered "
                 "object no cell uses, and `learn` is called again on the same agent. Trees: "
                 "`fig6_before_seed<N>.png`, `fig6_after_seed<N>.png`."
             ],
@@ -774,14 +774,19 @@ class Report:
             v: values(self.records, "fig7a", v, "greedy_perception_per_decision.seconds")
             for v in variants
         }
+        # A one-leaf RLVC tree perceives nothing; compare the runs whose tree tests something.
+        testing = [i for i, p in enumerate(pixels["rlvc"]) if p > 0]
+        rlvc_pixels = np.mean([pixels["rlvc"][i] for i in testing]) if testing else 0.0
+        rlvc_seconds = np.mean([seconds["rlvc"][i] for i in testing]) if testing else 0.0
         for variant in ("f1", "f2"):
-            if pixels[variant] and pixels["rlvc"]:
+            if pixels[variant] and testing:
                 rows.append(
                     (
                         f"perception cost per decision, RLVC / {variant}",
                         "RLVC costs more",
-                        f"pixels x{np.mean(pixels['rlvc']) / np.mean(pixels[variant]):.3g}, "
-                        f"SIFT seconds x{np.mean(seconds['rlvc']) / np.mean(seconds[variant]):.3g}",
+                        f"pixels x{rlvc_pixels / np.mean(pixels[variant]):.3g}, SIFT seconds "
+                        f"x{rlvc_seconds / np.mean(seconds[variant]):.3g} (RLVC: the "
+                        f"{len(testing)} of {len(pixels['rlvc'])} runs whose tree has a test)",
                     )
                 )
         self.table(
