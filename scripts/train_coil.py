@@ -21,13 +21,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import runkit  # noqa: E402
-from plots import draw_tree, plot_learning_curve  # noqa: E402
 
 from learner import AgentConfig, RLVCAgent, SaccadeTreeAgent  # noqa: E402
 from learner.measures import (  # noqa: E402
@@ -147,28 +146,9 @@ def train(
     progress=False,
 ) -> dict:
     """Learn on the task, evaluate, write the run folder; return the summary."""
-    recorder = None
-    if run is not None:
-        run.write_json("config.json", {"task": asdict(task), "agent": config.to_dict()})
-        if args is not None:
-            recorder = runkit.make_recorder(
-                args,
-                run,
-                {**asdict(task), **config.to_dict()},
-                action_names=tuple(f"class {k}" for k in range(task.n_objects)),
-            )
-    try:
-        agent, env, wall = learn(task, config, [recorder] if recorder else [], progress)
-    finally:
-        if recorder is not None:
-            recorder.close()
-    summary = {**evaluate(agent, env), "wall_seconds": wall, "image_source": task.image_source}
-    if run is not None:
-        agent.save(run.file("model.json"))
-        draw_tree(agent, run.file("tree.png"), class_labels(agent, env))
-        plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
-        run.write_json("summary.json", summary)
-    return summary
+    return runkit.train_and_record(
+        task, config, learn, evaluate, class_labels, tuple(f"class {k}" for k in range(task.n_objects)), run, args, progress
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -186,24 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
-    try:
-        task = runkit.dataclass_from_args(RecognitionTask, args)
-        config = runkit.agent_config(args)
-    except ValueError as error:
-        raise SystemExit(f"error: {error}") from error
-    run = runkit.RunFolder(args.out, "recognition")
-    summary = train(task, config, run, args, progress=not args.quiet)
-    runkit.write_summary(args, run, summary)
     keys = ("accuracy", "n_states", "n_nodes", "avg_depth", "phases", "sri", "wall_seconds")
-    print(
-        " ".join(
-            f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}"
-            for k in keys
-        )
-    )
-    print(f"run folder: {run.path}")
-    return summary
+    return runkit.run_main(build_parser(), RecognitionTask, "recognition", train, keys, argv)
 
 
 if __name__ == "__main__":
