@@ -2,10 +2,10 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores in about 30 minutes, then evaluates the greedy policy from 50
-held-out start poses beside a random policy. The run folder holds config.json,
-checkpoint.json (after every iteration), model.json, summary.json, tree.png,
-scanpaths.png, learning_curve.png and log.mcap.
+learns on 2 shared cores in about 6 minutes (338 s measured), then evaluates the
+greedy policy from 50 held-out start poses beside a random policy. The run folder
+holds config.json, checkpoint.json (after every iteration), model.json,
+summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
 
     python scripts/train_epuck.py                          # defaults
     python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
@@ -40,10 +40,11 @@ EPUCK_AGENT_DEFAULTS = {
     "n_candidates": 8,
     "n_codewords": 8,
     "history_depth": 1,
-    "max_episodes": 40,
-    "max_iterations": 20,
+    "max_episodes": 100,
+    "max_iterations": 10,
     "learning_rate": 0.3,
-    "epsilon": 0.1,
+    "discount": 0.95,
+    "epsilon": 0.2,
     "mem_threshold": 20,
     "aliasing_threshold": 0.01,
     "settle_tolerance": 0.05,
@@ -57,11 +58,11 @@ EPUCK_AGENT_DEFAULTS = {
 class EpuckTask:
     """The servoing task (sim/epuck.py)."""
 
-    max_episode_steps: int = 100
+    max_episode_steps: int = 40
     """Decisions per episode before it is cut off."""
     turn_angle_deg: float = 30.0
     """Yaw change of a turn macro-step, degrees."""
-    forward_distance: float = 0.05
+    forward_distance: float = 0.08
     """Travel of a forward macro-step, metres."""
     eval_starts: int = 50
     """Held-out start poses for the final greedy evaluation."""

@@ -5,12 +5,14 @@ natural scenes", an obstacle in the middle and a goal box in a corner, "the obst
 the goal have different heights and then infrared sensors return different values"
 (SPEC.md section 4). Here:
 
-- interior 1.0 m x 1.0 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
-  each carrying one photo (``assets/textures/wall_*.png``, a 2:1 crop shown on a 4:1
-  face, so stretched twice as much across as up), the floor another;
-- the obstacle, 0.16 m x 0.16 m x 0.12 m (tall), in the middle;
-- the goal, 0.15 m x 0.15 m x 0.045 m (low, lower than the robot's 0.048 m top), flush
-  in the +x/+y corner.
+- interior 0.7 m x 0.7 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
+  each carrying one photo (``assets/textures/wall_*.png``, a 2:1 crop shown on a
+  0.74 m x 0.25 m face), the floor another;
+- the obstacle, 0.1 m x 0.1 m x 0.12 m (tall), in the middle;
+- the goal, 0.2 m x 0.2 m x 0.045 m (low, lower than the robot's 0.048 m top), flush
+  in the +x/+y corner, in a yellow/black checkerboard (plain yellow gives SIFT almost
+  no keypoints), with two checkered posters (visual only, 0.2 m high) on the walls
+  behind it so the goal corner shows over the obstacle.
 
 Why the goal is the low box and the walls are 0.25 m: the robot's IR rays rise from
 z = 0.033 m (and 0.048 m for the second ring), so a box lower than ~0.035 m is
@@ -41,15 +43,26 @@ TEXTURE_DIR = ASSETS_DIR / "textures"
 ROBOT_PREFIX = "epuck"
 """Scope of the attached robot's names: ``epuck/ps0``, ``epuck/chassis``, ..."""
 
-ARENA_SIZE = 1.0
+ARENA_SIZE = 0.7
 """Side of the square interior (m)."""
 WALL_HEIGHT = 0.25
 WALL_THICKNESS = 0.02
-OBSTACLE_SIZE = (0.16, 0.16, 0.12)
+OBSTACLE_SIZE = (0.1, 0.1, 0.12)
 """Full extents (m) of the tall obstacle in the middle."""
-GOAL_SIZE = (0.15, 0.15, 0.045)
+GOAL_SIZE = (0.2, 0.2, 0.045)
 """Full extents (m) of the low goal box flush in the +x/+y corner."""
 GOAL_RGBA = (0.95, 0.78, 0.05, 1.0)
+CHECKER_DARK_RGB = (0.05, 0.05, 0.05)
+"""The goal's checkerboard (MuJoCo's builtin ``checker`` texture) alternates
+``GOAL_RGBA`` yellow with this black: the corners give SIFT many keypoints."""
+GOAL_CHECKER_SQUARE = 0.0225
+"""Side (m) of a checker square: two rows of squares up the goal's 0.045 m faces."""
+CHECKER = "checker"
+"""``ArenaObject.texture`` of the objects that wear the goal's checkerboard."""
+POSTER_HEIGHT = 0.2
+"""Height (m) of the two checkered posters on the walls of the goal corner, each as wide
+as the goal: they show the goal's direction over the obstacle from anywhere."""
+POSTER_THICKNESS = 0.002
 OBSTACLE_RGBA = (0.12, 0.3, 0.85, 1.0)
 TIMESTEP = 0.004
 CAMERA_WIDTH = 320
@@ -75,7 +88,8 @@ class ArenaObject:
     """Rotation about +z (rad)."""
     rgba: tuple[float, float, float, float]
     texture: str | None
-    """PNG file under ``assets/textures/`` shown on the object, or None."""
+    """PNG file under ``assets/textures/`` shown on the object, ``CHECKER`` for the goal's
+    checkerboard, or None."""
 
 
 def _walls() -> tuple[ArenaObject, ...]:
@@ -132,10 +146,28 @@ def arena_objects() -> tuple[ArenaObject, ...]:
         (corner - GOAL_SIZE[0] / 2, corner - GOAL_SIZE[1] / 2, GOAL_SIZE[2] / 2),
         GOAL_SIZE,
         0.0,
-        GOAL_RGBA,
-        None,
+        (1.0, 1.0, 1.0, 1.0),
+        CHECKER,
     )
-    return (floor, *_walls(), obstacle, goal)
+    return (floor, *_walls(), obstacle, goal, *_posters())
+
+
+def _posters() -> tuple[ArenaObject, ...]:
+    # Flush on the inner faces of the north and east walls, behind and above the goal;
+    # visual only (build_arena gives them no collisions), out of every IR ray's reach.
+    half = ARENA_SIZE / 2
+    along = half - GOAL_SIZE[0] / 2
+    inset = half - POSTER_THICKNESS / 2
+    size = (GOAL_SIZE[0], POSTER_THICKNESS, POSTER_HEIGHT)
+    return tuple(
+        ArenaObject(
+            f"goal_poster_{side}", "box", (x, y, POSTER_HEIGHT / 2), size, yaw, (1.0,) * 4, CHECKER
+        )
+        for side, (x, y), yaw in (
+            ("north", (along, inset), 0.0),
+            ("east", (inset, along), -math.pi / 2),
+        )
+    )
 
 
 def arena_description() -> list[dict]:
@@ -212,9 +244,35 @@ def build_arena():
         width=64,
         height=64,
     )
+    # 2 x 2 squares per texture cell, repeated per metre (texuniform) so the squares keep
+    # their size on every face.
+    arena.asset.add(
+        "texture",
+        name=CHECKER,
+        type="2d",
+        builtin="checker",
+        rgb1=list(GOAL_RGBA[:3]),
+        rgb2=list(CHECKER_DARK_RGB),
+        width=64,
+        height=64,
+    )
+    repeat = 1.0 / (2 * GOAL_CHECKER_SQUARE)
+    arena.asset.add(
+        "material",
+        name=CHECKER,
+        texture=CHECKER,
+        texrepeat=[repeat, repeat],
+        texuniform=True,
+        specular=0.0,
+        shininess=0.0,
+    )
     for item in arena_objects():
         geom_options = {"name": item.name, "type": item.shape, "rgba": list(item.rgba)}
-        if item.texture is not None:
+        if item.name.startswith("goal_poster_"):
+            geom_options.update(contype=0, conaffinity=0)
+        if item.texture == CHECKER:
+            geom_options["material"] = CHECKER
+        elif item.texture is not None:
             arena.asset.add(
                 "texture", name=item.name, type="2d", file=str(TEXTURE_DIR / item.texture)
             )

@@ -47,10 +47,11 @@ CONTACT_SENSORS = ("ps0", "ps1", "ps2", "ps5", "ps6", "ps7")
 """Main-ring sensors that watch the front half, where driving forward makes contact."""
 HIT_DISTANCE = 0.04
 """A contact sensor reports a hit when it reads at most this distance (m; Webots value
-~160). The sensors sit 4-6 mm inside the body, so this is 34-36 mm from the body's
-surface: single rays 17-44 deg apart first see a box corner that the body grazes only
-within 33 mm (the largest of 22 662 measured grazing contacts), so no contact
-happens unseen."""
+~160; the sensors sit 4-6 mm inside the body). Single rays 17-44 deg apart see a box
+corner between them only late: over 22 662 measured drives grazing the obstacle's and
+the goal's corners, the nearest contact sensor read at most 33.3 mm when the body
+first touched. 40 mm leaves 7 mm to spare, so no contact happens unseen; the robot
+stops 10-35 mm short of the nearest object (1000 measured drives)."""
 CHECK_EVERY = 2
 """Physics steps between IR checks during a forward move (8 ms, at most 1 mm)."""
 SETTLE_STEPS = 15
@@ -78,23 +79,25 @@ def _box_gap(x: float, y: float, centre: tuple[float, ...], size: tuple[float, .
 class EpuckServoEnv(gymnasium.Env):
     """Drive a simulated e-puck to the goal box, seeing the arena through its camera.
 
-    The arena (``sim/arena.py``, paper section III.E and Fig. 8) is a 1 m x 1 m room
-    whose four walls and floor carry natural photos, with a tall blue obstacle
-    (0.12 m) in the middle and a low yellow goal box (0.045 m) flush in the +x/+y
-    corner. The robot is ``assets/epuck.xml`` (Webots E-puck PROTO dimensions) on two
-    velocity-servoed wheels.
+    The arena (``sim/arena.py``, paper section III.E and Fig. 8) is a 0.7 m x 0.7 m
+    room whose four walls and floor carry natural photos, with a tall blue obstacle
+    (0.1 m x 0.1 m x 0.12 m) in the middle and a low goal box (0.2 m x 0.2 m x
+    0.045 m, yellow/black checkerboard, with checkered posters on the two walls
+    behind it) flush in the +x/+y corner. The robot is ``assets/epuck.xml`` (Webots
+    E-puck PROTO dimensions) on two velocity-servoed wheels.
 
     Action Space
         ``Discrete(3)`` (``ACTION_NAMES``); each action is one macro-step of the wheel
-        controller, then ``SETTLE_STEPS`` (10) physics steps with the wheels told to
+        controller, then ``SETTLE_STEPS`` (15) physics steps with the wheels told to
         stop, so every observation is taken at rest:
 
-        - 0 ``turn-left``: wheels at -w/+w until wheel odometry gives ``turn_angle``
-          (default 30 deg) of yaw; 28 steps of 4 ms. The body turns 29.3 deg
-          (measured; about 2 % is lost to wheel slip while the wheels speed up);
+        - 0 ``turn-left``: wheels at -w/+w for as long as wheel odometry needs for
+          ``turn_angle`` (default 30 deg): 28 steps of 4 ms. The body turns
+          29.90 +- 0.004 deg (measured; the rest is wheel slip while speeding up);
         - 1 ``turn-right``: the same, clockwise;
         - 2 ``forward``: both wheels at +w for ``forward_distance`` (default
-          0.05 m); 100 steps. The body moves 49.7 mm (measured).
+          0.05 m): 100 steps. The body moves 49.83 mm (measured), unless a hit is
+          sensed on the way.
 
         w is the largest wheel speed up to the e-puck's 6.28 rad/s that covers the
         move in whole 4 ms physics steps (6.08 rad/s turning, 6.25 rad/s forward).
@@ -115,8 +118,9 @@ class EpuckServoEnv(gymnasium.Env):
 
     Rewards
         From the IR readings only (paper: "the robot uses its infrared sensors to
-        understand whether it hits the obstacle or the goal"), checked after every
-        4 ms physics step of a ``forward`` move (at most 0.5 mm of travel). A hit is
+        understand whether it hits the obstacle or the goal"), checked every
+        ``CHECK_EVERY`` (2) physics steps of a ``forward`` move (8 ms, at most 1 mm
+        of travel); turning in place cannot bring the round body closer. A hit is
         sensed when a front-half sensor (``CONTACT_SENSORS`` = ps0, ps1, ps2, ps5,
         ps6, ps7) reads at most ``HIT_DISTANCE`` (0.04 m). The nearest of them
         decides what was hit: if the top-ring sensor of the same direction sees
@@ -132,7 +136,7 @@ class EpuckServoEnv(gymnasium.Env):
 
     Episode End
         Terminated when a hit is sensed (goal, obstacle or wall); the robot stops
-        where it sensed it, 13-36 mm from the object. Truncation is left to the
+        where it sensed it, 10-35 mm from the object. Truncation is left to the
         ``TimeLimit`` wrapper: register with ``max_episode_steps``
         (``RECOMMENDED_MAX_EPISODE_STEPS`` = 100).
 
@@ -198,9 +202,11 @@ class EpuckServoEnv(gymnasium.Env):
         self._contact_indices = np.array([IR_SENSOR_NAMES.index(n) for n in CONTACT_SENSORS])
         self._contact_addresses = self._ir_addresses[self._contact_indices]
         self._top_indices = self._contact_indices + len(MAIN_RING)
-        self._free_joint = self.model.joint(f"{ROBOT_PREFIX}/").id
-        self._qpos_address = int(self.model.jnt_qposadr[self._free_joint])
-        self._robot_root = self.model.body(f"{ROBOT_PREFIX}/").id
+        free_joint = self.model.joint(f"{ROBOT_PREFIX}/").id
+        self._qpos_address = int(self.model.jnt_qposadr[free_joint])
+        robot_root = self.model.body(f"{ROBOT_PREFIX}/").id
+        self._is_robot_geom = self.model.body_rootid[self.model.geom_bodyid] == robot_root
+        self._geom_names = [self.model.geom(index).name for index in range(self.model.ngeom)]
         self._chassis_geom = self.model.geom(f"{ROBOT_PREFIX}/chassis_collision").id
         self._boxes = [
             (item.position, item.size)
@@ -251,6 +257,17 @@ class EpuckServoEnv(gymnasium.Env):
             return None
         return "tall" if ir[self._top_indices[nearest]] < IR_RANGE else "goal"
 
+    def _step_without_sensors(self, steps: int) -> None:
+        """Advance ``steps`` physics steps skipping the 16 rangefinder rays: turns and
+        settling cannot bring the round body to an object, and the final
+        ``mj_forward`` of every macro-step computes the readings that are observed."""
+        flags = self.model.opt.disableflags
+        self.model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_SENSOR
+        try:
+            mujoco.mj_step(self.model, self.data, nstep=steps)
+        finally:
+            self.model.opt.disableflags = flags
+
     def _any_touching(self) -> bool:
         # Runs every CHECK_EVERY physics steps: plain floats beat numpy at this size.
         readings = self.data.sensordata[self._contact_addresses].tolist()
@@ -270,17 +287,15 @@ class EpuckServoEnv(gymnasium.Env):
         return np.array([qpos[0], qpos[1], _yaw_of(qpos[3:7])])
 
     def _contacts(self) -> list[tuple[str, str]]:
+        geoms = self.data.contact.geom[: self.data.ncon]
+        on_robot = self._is_robot_geom[geoms]
         pairs = []
-        for contact in self.data.contact[: self.data.ncon]:
-            geoms = (int(contact.geom1), int(contact.geom2))
-            robot_side = [
-                self.model.body_rootid[self.model.geom_bodyid[geom]] == self._robot_root
-                for geom in geoms
-            ]
-            if robot_side[0] == robot_side[1]:
-                continue
-            robot_geom, other_geom = geoms if robot_side[0] else geoms[::-1]
-            pairs.append((self.model.geom(robot_geom).name, self.model.geom(other_geom).name))
+        for (first, second), (first_on_robot, second_on_robot) in zip(
+            geoms.tolist(), on_robot.tolist(), strict=True
+        ):
+            if first_on_robot != second_on_robot:
+                robot_geom, other_geom = (first, second) if first_on_robot else (second, first)
+                pairs.append((self._geom_names[robot_geom], self._geom_names[other_geom]))
         return sorted(pairs)
 
     def _nearest_tall_object(self) -> str:
@@ -311,7 +326,7 @@ class EpuckServoEnv(gymnasium.Env):
         self.data.qpos[address : address + 3] = (x, y, 0.0)
         self.data.qpos[address + 3 : address + 7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
         # Let the wheels and skids settle into their contacts, then restart the clock.
-        mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
+        self._step_without_sensors(SETTLE_STEPS)
         self.data.time = 0.0
         mujoco.mj_forward(self.model, self.data)
 
@@ -332,6 +347,8 @@ class EpuckServoEnv(gymnasium.Env):
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; the only one is 'pose'")
         if options and "pose" in options:
+            if len(options["pose"]) != 3:
+                raise ValueError(f"pose must be (x, y, yaw), got {options['pose']!r}")
             x, y, yaw = (float(value) for value in options["pose"])
             if not all(math.isfinite(value) for value in (x, y, yaw)):
                 raise ValueError(f"pose must be finite, got {options['pose']!r}")
@@ -379,10 +396,10 @@ class EpuckServoEnv(gymnasium.Env):
         else:
             sign = 1.0 if int(action) == TURN_LEFT else -1.0
             self.data.ctrl[:] = (-sign * self._turn_speed, sign * self._turn_speed)
-            mujoco.mj_step(self.model, self.data, nstep=self._turn_steps)
+            self._step_without_sensors(self._turn_steps)
         self.data.ctrl[:] = 0.0
         if sensed is None:
-            mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
+            self._step_without_sensors(SETTLE_STEPS)
         mujoco.mj_forward(self.model, self.data)  # sensors and contacts of the final state
         return sensed
 

@@ -148,7 +148,7 @@ def test_arena_compiles_with_settings_and_scoped_robot(model):
     assert model.sensor("epuck/ps0").id >= 0 and model.camera(arena.ROBOT_CAMERA).id >= 0
     assert model.camera(arena.OVERHEAD_CAMERA).id >= 0
     textured = [model.geom(item.name).matid[0] for item in arena.arena_objects() if item.texture]
-    assert len(textured) == 5 and min(textured) >= 0
+    assert len(textured) == 8 and min(textured) >= 0  # floor, 4 walls, goal, 2 posters
 
 
 def test_home_keyframe_rests_on_the_floor(model):
@@ -164,6 +164,7 @@ def test_arena_description_matches_the_compiled_model(model):
     description = arena.arena_description()
     assert {item["name"] for item in description} == {
         "floor", "wall_north", "wall_east", "wall_south", "wall_west", "obstacle", "goal",
+        "goal_poster_north", "goal_poster_east",
     }  # fmt: skip
     for item in description:
         geom = model.geom(item["name"])
@@ -181,6 +182,9 @@ def test_arena_description_matches_the_compiled_model(model):
     heights = {item["name"]: item["size"][2] for item in description}
     # The second IR ring (z = 0.048) must pass over the goal and hit the obstacle.
     assert heights["goal"] < TOP_HEIGHT < heights["obstacle"] < heights["wall_north"]
+    for side in ("north", "east"):  # the posters only show; nothing collides with them
+        poster = model.geom(f"goal_poster_{side}")
+        assert poster.contype[0] == 0 and poster.conaffinity[0] == 0
 
 
 def test_one_second_of_random_control_raises_no_warning(model):
@@ -220,12 +224,12 @@ def test_straight_and_spin_speeds_match_wheel_kinematics(model, wheel_speed):
 
 @pytest.mark.parametrize("gap", [0.01, 0.03, 0.05])
 def test_each_ir_sensor_reads_its_distance_to_a_wall(model, gap):
-    """Turn each sensor's ray onto the west wall (x = -0.5) from ``gap`` metres away."""
+    """Turn each sensor's ray onto the west wall (x = -ARENA_SIZE / 2) from ``gap`` metres away."""
     data = mujoco.MjData(model)
     for name, (x, y, yaw_degrees) in IR_LAYOUT.items():
         robot_yaw = math.pi - math.radians(yaw_degrees)  # the ray then points along -x
         world_x = x * math.cos(robot_yaw) - y * math.sin(robot_yaw)
-        place(model, data, -0.5 + gap - world_x, 0.3, robot_yaw)
+        place(model, data, gap - world_x - arena.ARENA_SIZE / 2, 0.2, robot_yaw)
         for sensor, tilt in ((name, MAIN_TILT), (f"top{name[2]}", TOP_TILT)):
             reading = data.sensor(f"epuck/{sensor}").data[0]
             assert reading == pytest.approx(gap / math.cos(tilt), abs=1e-6), sensor
@@ -234,7 +238,8 @@ def test_each_ir_sensor_reads_its_distance_to_a_wall(model, gap):
 def test_textures_are_modest_and_attributed():
     files = sorted(arena.TEXTURE_DIR.glob("*.png"))
     assert {path.name for path in files} == {item.texture for item in arena.arena_objects()} - {
-        None
+        None,
+        arena.CHECKER,
     }
     assert sum(path.stat().st_size for path in files) < 3_000_000
     attribution = (arena.TEXTURE_DIR / "ATTRIBUTION.md").read_text()

@@ -11,8 +11,10 @@ import pytest
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils.env_checker import check_env
 
+from sim.arena import ARENA_SIZE, GOAL_SIZE, OBSTACLE_SIZE
 from sim.epuck import (
     ACTION_NAMES,
+    CHECK_EVERY,
     FORWARD,
     HIT_DISTANCE,
     IR_RANGE,
@@ -26,6 +28,10 @@ from sim.rendering import import_mujoco
 mujoco = import_mujoco()
 
 OBJECTS = ("wall_north", "wall_east", "wall_south", "wall_west", "obstacle", "goal")
+HALF = ARENA_SIZE / 2
+"""Walls' inner faces at +-HALF; the goal spans [GOAL_EDGE, HALF] in x and y."""
+GOAL_EDGE = HALF - GOAL_SIZE[0]
+OBSTACLE_HALF = OBSTACLE_SIZE[0] / 2
 
 
 @pytest.fixture(scope="module")
@@ -137,14 +143,15 @@ def test_starts_are_clear_and_spread(env):
         assert env.sensed_contact(info["ir"]) is None
         poses.append(info["pose"])
     poses = np.array(poses)
-    assert poses[:, 0].std() > 0.15 and poses[:, 1].std() > 0.15 and poses[:, 2].std() > 1.0
+    spread = 0.2 * ARENA_SIZE
+    assert poses[:, 0].std() > spread and poses[:, 1].std() > spread and poses[:, 2].std() > 1.0
 
 
 @pytest.mark.parametrize(
     ("action", "expected_yaw"), [(TURN_LEFT, 29.9), (TURN_RIGHT, -29.9), (FORWARD, 0.0)]
 )
 def test_actions_do_what_they_say(env, action, expected_yaw):
-    _, info = env.reset(options={"pose": (-0.3, -0.3, 0.4)})
+    _, info = env.reset(options={"pose": (0.1 - HALF, 0.1 - HALF, 0.4)})
     start = info["pose"]
     _, reward, terminated, _, info = env.step(action)
     assert (reward, terminated, info["event"]) == (0.0, False, None)
@@ -162,8 +169,8 @@ def test_actions_do_what_they_say(env, action, expected_yaw):
 @pytest.mark.parametrize(
     ("pose", "event", "reward"),
     [
-        ((0.2, 0.2, math.pi / 4), "goal", 1.0),  # facing the goal's corner edge
-        ((0.25, 0.42, 0.0), "goal", 1.0),  # facing its west face, beside the north wall
+        ((GOAL_EDGE - 0.06, GOAL_EDGE - 0.06, math.pi / 4), "goal", 1.0),  # its corner edge
+        ((GOAL_EDGE - 0.1, HALF - 0.08, 0.0), "goal", 1.0),  # its west face, by the north wall
         ((-0.25, 0.0, 0.0), "obstacle", -1.0),
         ((0.0, -0.25, math.pi / 2), "obstacle", -1.0),
         ((-0.25, -0.3, math.pi), "wall", -1.0),
@@ -194,7 +201,9 @@ def test_sensors_tell_goal_from_obstacle_as_contacts_do(env, pose, event, reward
 def grazing_starts(count, rng):
     """Poses 7 cm before a convex box corner, heading past it at a random side offset:
     the contacts single IR rays see last."""
-    corners = [(0.08, 0.08), (-0.08, 0.08), (0.08, -0.08), (-0.08, -0.08), (0.35, 0.35)]
+    corners = [
+        (sign_x * OBSTACLE_HALF, sign_y * OBSTACLE_HALF) for sign_x in (1, -1) for sign_y in (1, -1)
+    ] + [(GOAL_EDGE, GOAL_EDGE)]
     starts = []
     while len(starts) < count:
         corner = np.array(corners[len(starts) % len(corners)])
@@ -202,9 +211,9 @@ def grazing_starts(count, rng):
         direction = np.array([math.cos(heading), math.sin(heading)])
         side = np.array([-direction[1], direction[0]])
         x, y = corner - 0.07 * direction + rng.uniform(-0.037, 0.037) * side
-        inside_obstacle = max(abs(x), abs(y)) < 0.08 + 0.04
-        inside_goal = min(x, y) > 0.35 - 0.04
-        if not (inside_obstacle or inside_goal or max(abs(x), abs(y)) > 0.46):
+        inside_obstacle = max(abs(x), abs(y)) < OBSTACLE_HALF + 0.04
+        inside_goal = min(x, y) > GOAL_EDGE - 0.04
+        if not (inside_obstacle or inside_goal or max(abs(x), abs(y)) > HALF - 0.04):
             starts.append((x, y, heading))
     return starts
 
@@ -219,12 +228,14 @@ def test_no_contact_goes_unsensed(env):
     for start in starts:
         env.reset(options={"pose": start})
         env.data.ctrl[:] = 6.25
-        sensed = None
+        sensed, steps = None, 0
         while sensed is None:
             mujoco.mj_step(env.model, env.data)
+            steps += 1
             contact_geoms = env.data.contact.geom[: env.data.ncon]
             assert not np.isin(contact_geoms, object_geoms).any(), f"unsensed from {start}"
-            sensed = env.sensed_contact(env.read_ir())
+            if steps % CHECK_EVERY == 0:  # as often as EpuckServoEnv.simulate looks
+                sensed = env.sensed_contact(env.read_ir())
         gaps = gaps_to_objects(env)
         assert any(kind(name) == sensed and gap <= HIT_DISTANCE for name, gap in gaps.items())
 
@@ -255,12 +266,15 @@ def test_goal_is_reached_within_the_recommended_episode_length(env):
             return TURN_LEFT if error > 0 else TURN_RIGHT
         return FORWARD
 
-    starts = [(-0.4, -0.4, 0.0), (0.4, -0.4, 3.0), (-0.4, 0.4, -1.5), (0.1, -0.3, 2.0)]
+    far = HALF - 0.1
+    starts = [(-far, -far, 0.0), (far, -far, 3.0), (-far, far, -1.5), (0.1, -far, 2.0)]
     for start in starts:
         _, info = env.reset(options={"pose": start})
         # Round the obstacle by the nearer free corner, then head for the goal.
-        via = (0.3, -0.3) if start[0] - start[1] > 0 else (-0.3, 0.3)
-        targets = [via, (0.22, 0.22), (0.425, 0.425)]
+        corner = HALF - 0.15
+        via = (corner, -corner) if start[0] - start[1] > 0 else (-corner, corner)
+        middle = HALF - GOAL_SIZE[0] / 2
+        targets = [via, (middle, middle)]
         steps, terminated = 0, False
         while not terminated and steps < 100:
             if len(targets) > 1 and math.dist(info["pose"][:2], targets[0]) < 0.06:
@@ -290,6 +304,8 @@ def test_bad_arguments_raise_clear_errors(env):
     with pytest.raises(ValueError, match="pose"):
         env.reset(options={"pose": (0.0, 0.0, 0.0)})  # inside the obstacle
     with pytest.raises(ValueError, match="pose"):
-        env.reset(options={"pose": (0.49, 0.0, 0.0)})  # through the east wall
+        env.reset(options={"pose": (HALF - 0.01, 0.0, 0.0)})  # through the east wall
+    with pytest.raises(ValueError, match="pose"):
+        env.reset(options={"pose": (0.2, -0.3)})
     with pytest.raises(ValueError, match="options"):
         env.reset(options={"start": (0.0, 0.0, 0.0)})
