@@ -159,6 +159,7 @@ class EpuckServoEnv(gymnasium.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    ACTION_NAMES = ACTION_NAMES
 
     def __init__(
         self,
