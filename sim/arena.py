@@ -69,7 +69,7 @@ CAMERA_WIDTH = 320
 CAMERA_HEIGHT = 240
 ROBOT_CAMERA = f"{ROBOT_PREFIX}/epuck_camera"
 OVERHEAD_CAMERA = "overhead"
-HOME_POSE = (-0.3, -0.3, math.pi / 4)
+HOME_POSE = (-0.2, -0.2, math.pi / 4)
 """(x, y, yaw) of the ``home`` keyframe: a free corner, facing the obstacle."""
 
 
