@@ -513,6 +513,17 @@ class Report:
     def done(self, experiment) -> bool:
         return any(r["experiment"] == experiment for r in self.records)
 
+    def bar_figure(self, experiment, labels, keys, title, name):
+        """Three bar panels (one per key) of ``experiment``'s variants; returns the values found."""
+        variants = VARIANTS[experiment]
+        found = {(v, k): values(self.records, experiment, v, k) for v in variants for k in keys}
+        figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
+        for panel, key in zip(axes, keys[:3], strict=True):
+            bars(panel, labels, [found[(v, key)] for v in variants], key)
+        figure.suptitle(title)
+        save(figure, self.out / name)
+        return found
+
     def table(self, title, rows, notes=()):
         self.lines += [f"## {title}", "", "| measure | paper | ours |", "|---|---|---|"]
         self.lines += [f"| {name} | {paper} | {ours} |" for name, paper, ours in rows]
@@ -647,14 +658,10 @@ class Report:
         )
 
     def fig5(self):
-        variants = VARIANTS["fig5"]
         keys = ("policy_optimal_fraction", "n_states", "avg_depth")
-        found = {(v, k): values(self.records, "fig5", v, k) for v in variants for k in keys}
-        figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
-        for panel, key in zip(axes, keys, strict=True):
-            bars(panel, ["no history", "history 1"], [found[(v, key)] for v in variants], key)
-        figure.suptitle("Fig. 5: cells 2, 5, 12, 15 share one object")
-        save(figure, self.out / "fig5.png")
+        found = self.bar_figure(
+            "fig5", ["no history", "history 1"], keys, "Fig. 5: cells 2, 5, 12, 15 share one object", "fig5.png"
+        )
         history_tests = values(self.records, "fig5", "history", "has_history_test")
         converged = values(self.records, "fig5", "no-history", "converged")
         rows = [
@@ -741,15 +748,8 @@ class Report:
     def fig7a(self):
         variants = VARIANTS["fig7a"]
         keys = ("sri", "n_states", "avg_depth")
-        found = {(v, k): values(self.records, "fig7a", v, k) for v in variants for k in keys}
-        figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
-        for panel, key in zip(axes, keys, strict=True):
-            bars(panel, ["f1", "f2", "RLVC"], [found[(v, key)] for v in variants], key)
-        figure.suptitle(
-            f"Fig. 7a: 4x4 grid of natural scenes, {self.profile.scene_views} views, "
-            "r = 50, 5 codewords"
-        )
-        save(figure, self.out / "fig7a.png")
+        title = f"Fig. 7a: 4x4 grid of natural scenes, {self.profile.scene_views} views, r = 50, 5 codewords"
+        found = self.bar_figure("fig7a", ["f1", "f2", "RLVC"], keys, title, "fig7a.png")
         rows = []
         for variant in variants:
             name = "RLVC" if variant == "rlvc" else variant
@@ -802,12 +802,8 @@ class Report:
     def fig7b(self):
         variants = VARIANTS["fig7b"]
         keys = ("n_states", "n_nodes", "phases", "accuracy", "sri")
-        found = {(v, k): values(self.records, "fig7b", v, k) for v in variants for k in keys}
-        figure, axes = plt.subplots(1, 3, figsize=(10, 3.2))
-        for panel, key in zip(axes, keys[:3], strict=True):
-            bars(panel, ["f1", "f2"], [found[(v, key)] for v in variants], key)
-        figure.suptitle(f"Fig. 7b: recognition of 16 scenes x {self.profile.scene_views} views")
-        save(figure, self.out / "fig7b.png")
+        title = f"Fig. 7b: recognition of 16 scenes x {self.profile.scene_views} views"
+        found = self.bar_figure("fig7b", ["f1", "f2"], keys, title, "fig7b.png")
         rows = [
             (f"{v}: {k}", "bar chart" if k != "accuracy" else "n/a", mean_std(found[(v, k)]))
             for v in variants
