@@ -186,27 +186,16 @@ class SaccadeTree:
         return False
 
     # -- traversal -----------------------------------------------------------------
-    def child_for(self, node: Node, value: int) -> int:
-        """The child a value leads to (state tests by ancestry; unseen values to the most-visited child)."""
-        child = node.children.get(value)
-        if child is not None:
-            return child
-        if is_state_test(node.test) and value != NULL:
-            for key, candidate in node.children.items():
-                if key != NULL and self.is_ancestor_or_self(key, value):
-                    return candidate
-        # Unseen value: the most-visited child (first in insertion order on ties).
-        best = max(node.children, key=lambda v: node.visits.get(v, 0))
-        return node.children[best]
-
-    def route_value(self, node: Node, value: int) -> int:
-        """The child key a raw value is counted under (ancestry applied for state tests)."""
-        if value in node.children or not is_state_test(node.test) or value == NULL:
+    def child_key(self, node: Node, value: int) -> int:
+        """The edge a value takes: its own, by ancestry for state tests, else the most-visited one."""
+        if value in node.children:
             return value
-        for key in node.children:
-            if key != NULL and self.is_ancestor_or_self(key, value):
-                return key
-        return value
+        if is_state_test(node.test) and value != NULL:
+            for key in node.children:
+                if key != NULL and self.is_ancestor_or_self(key, value):
+                    return key
+        # Unseen value: the most-visited child (first in insertion order on ties).
+        return max(node.children, key=lambda v: node.visits.get(v, 0))
 
     def traverse(self, percept, count: bool = False) -> Traversal:
         """Run the tests from the root on ``percept`` down to a leaf.
@@ -221,11 +210,10 @@ class SaccadeTree:
             if isinstance(node.test, SaccadeTest):
                 scanpath.append((node.test.x, node.test.y))
                 words.append(value)
-            child = self.child_for(node, value)
+            key = self.child_key(node, value)
             if count:
-                key = next(k for k, c in node.children.items() if c == child)
                 node.visits[key] = node.visits.get(key, 0) + 1
-            node = self.nodes[child]
+            node = self.nodes[node.children[key]]
             visited.append(node.id)
         return Traversal(node.id, tuple(scanpath), tuple(words), tuple(visited))
 
