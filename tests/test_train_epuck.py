@@ -12,6 +12,7 @@ import pytest
 
 from learner import SaccadeTreeAgent
 from recording import read_run
+from sim.arena import ARENA_SIZE
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "scripts" / "train_epuck.py"
@@ -57,8 +58,10 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
     steps, poses = run.messages("/agent/step"), run.messages("/tf")
     assert steps and len(poses) == len(steps)
     assert all(p.child_frame_id == "epuck" for p in poses)
-    # every pose lies inside the 1 m arena
-    assert all(abs(p.translation.x) < 0.6 and abs(p.translation.y) < 0.6 for p in poses)
+    # every pose lies inside the arena, and the robot moved
+    half = ARENA_SIZE / 2
+    assert all(abs(p.translation.x) < half and abs(p.translation.y) < half for p in poses)
+    assert len({(round(p.translation.x, 4), round(p.translation.y, 4)) for p in poses}) > 1
     tree = run.messages("/learner/tree")[-1]
     assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
 
