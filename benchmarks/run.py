@@ -5,7 +5,7 @@
     python benchmarks/run.py --sections perception foa-bound --json runs/perception.json
 
 Sections: ``perception`` and ``foa-bound`` (:mod:`benchmarks.perception`),
-``throughput`` (:mod:`benchmarks.learning`), ``memory``
+``foa-margin`` (:mod:`benchmarks.foa_margin`), ``throughput`` (:mod:`benchmarks.learning`), ``memory``
 (:mod:`benchmarks.memory`). Each target of issue 6 is printed PASS or FAIL.
 The machine (CPU model, cores, load, library versions) is described in the
 output and the JSON, because every number depends on it; docs/performance.md
@@ -27,7 +27,7 @@ from pathlib import Path
 if __package__ in (None, ""):  # run as a script: make the repository root importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-SECTIONS = ("perception", "foa-bound", "throughput", "memory")
+SECTIONS = ("perception", "foa-bound", "foa-margin", "throughput", "memory")
 DEFAULT_JSON = Path("runs") / "benchmarks.json"
 
 
@@ -117,7 +117,7 @@ def print_table(results: dict) -> None:
 
 def run(sections=SECTIONS, quick: bool = False) -> dict:
     """Run the chosen sections; returns ``{"machine", "quick", "rows", "checks", "notes", "data"}``."""
-    from benchmarks import learning, memory, perception
+    from benchmarks import foa_margin, learning, memory, perception
 
     unknown = sorted(set(sections) - set(SECTIONS))
     if unknown:
@@ -131,6 +131,8 @@ def run(sections=SECTIONS, quick: bool = False) -> dict:
     chosen = [s for s in ("perception", "foa-bound") if s in sections]
     if chosen:
         parts.append(("perception", lambda: perception.run(quick, chosen)))
+    if "foa-margin" in sections:
+        parts.append(("foa-margin", lambda: foa_margin.run(quick)))
     if "throughput" in sections:
         parts.append(("throughput", lambda: learning.run(quick, epuck_available)))
     if "memory" in sections:
