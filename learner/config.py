@@ -63,7 +63,7 @@ class AgentConfig:
     """Images gathered by random exploration to fit the codebook (the sample ``Q``)."""
     codebook_max_descriptors: int = 20000
     """SIFT descriptors kept for k-means."""
-    foa_margin: int = 4
+    foa_margin: int = 8
     """Pixels cropped around a FOA so SIFT can find keypoints near its rim."""
     cache_size: int = 200_000
     """Words cached per (image content, FOA); 0 disables. The cache never changes a result."""

@@ -63,7 +63,7 @@ class FoaExtractor:
         codebook: Codebook,
         radius: int,
         extractor: str = "f2",
-        margin: int = 4,
+        margin: int = 8,
         cache_size: int = 200_000,
     ):
         if int(radius) != radius or radius <= 0:

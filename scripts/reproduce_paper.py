@@ -311,6 +311,8 @@ def run_fig6(job: Job) -> dict:
     wall = time.perf_counter() - started
     after = policy_optimality(agent, env)
     leaves_after = set(agent.tree_.leaves())
+    kept = [leaf for leaf in sorted(only_old_image) if leaf in leaves_after]
+    reached_after = set().union(*leaves_by_cell(agent, env).values())
     labels = train_gridworld.cell_labels(agent, env)
     draw_tree(agent, out / f"fig6_after_seed{job.seed}.png", labels, title="after the change")
     return {
@@ -321,6 +323,9 @@ def run_fig6(job: Job) -> dict:
         "new_leaves": len(leaves_after - leaves_before),
         "old_only_leaves": sorted(only_old_image),
         "old_only_leaves_removed": sum(leaf not in leaves_after for leaf in only_old_image),
+        # why pruning kept the others: the relearning reached them (visits), or greedy rollouts still do
+        "old_only_leaves_kept_visited": [leaf for leaf in kept if agent.visits_.get(leaf, 0) > 0],
+        "old_only_leaves_kept_reached_greedy": [leaf for leaf in kept if leaf in reached_after],
         "cell15_leaves_after": sorted(leaves_reached_at(agent, env, FIG6_CELL)),
         "relearn_wall_seconds": wall,
     }
@@ -711,6 +716,8 @@ class Report:
             for r in records
         )
         with_old_only = sum(bool(r["result"]["old_only_leaves"]) for r in records)
+        visited = sum(len(r["result"].get("old_only_leaves_kept_visited", [])) for r in records)
+        greedy = sum(len(r["result"].get("old_only_leaves_kept_reached_greedy", [])) for r in records)
         rows = [
             (
                 "optimal before the change",
@@ -726,7 +733,8 @@ class Report:
             (
                 "leaves only the old cell-15 image reached, removed by pruning",
                 "node 4 removed",
-                f"all removed in {removed} of {len(records)} runs ({with_old_only} runs had such a leaf)",
+                f"all removed in {removed} of {len(records)} runs ({with_old_only} runs had such a leaf); "
+                f"{visited} kept leaves were visited while relearning, {greedy} are reached by greedy rollouts after it",
             ),
             (
                 "states before -> after",

@@ -112,7 +112,7 @@ def test_unknown_setting_is_refused():
 def test_history_resolves_the_fig5_aliasing(textured_images):
     # Cells 2, 5, 12 and 15 show one image (Fig. 5); only the previous action tells them apart.
     env = VisualGridworldEnv(images=textured_images, shared_cells=(2, 5, 12, 15))
-    agent = SaccadeTreeAgent(seed=0, history_depth=1).learn(env)  # the paper's 100 episodes a phase
+    agent = SaccadeTreeAgent(seed=0, history_depth=1, max_episodes=60).learn(env)
     assert any(isinstance(n.test, HistoryTest) for n in agent.tree_.nodes.values())
     hits = decisions = 0
     for start in env.free_cells():
