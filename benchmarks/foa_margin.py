@@ -59,8 +59,14 @@ def run(quick: bool = False, seed: int = 2) -> dict:
             x, y = int(rng.integers(xs.start, xs.stop)), int(rng.integers(ys.start, ys.stop))
             foas.append((image, x, y))
             reference.append(full_image_word(codebook, keypoints, descriptors, x, y))
-    extractors = {margin: FoaExtractor(codebook, RADIUS, margin=margin, cache_size=0) for margin in MARGINS}
-    batches = {"full pass": batch([lambda image=image: extractors[0].bag_of_words(image) for image in images])}
+    extractors = {
+        margin: FoaExtractor(codebook, RADIUS, margin=margin, cache_size=0) for margin in MARGINS
+    }
+    batches = {
+        "full pass": batch(
+            [lambda image=image: extractors[0].bag_of_words(image) for image in images]
+        )
+    }
     agreement, pixels = {}, {}
     for margin, extractor in extractors.items():
         calls = [lambda foa=foa, e=extractor: e.word(*foa) for foa in foas]
@@ -71,13 +77,31 @@ def run(quick: bool = False, seed: int = 2) -> dict:
         agreement[margin] = float(np.mean(np.array(words) == np.array(reference)))
     timings = compare(batches, 3 if quick else 5)
     full = timings["full pass"]["best"]
-    rows = [row("foa-margin", f"full SIFT pass, {SIZE[0]}x{SIZE[1]}", full * 1e3, "ms",
-                f"{len(foas)} FOAs on {len(scenes)} scenes, r={RADIUS}")]
+    rows = [
+        row(
+            "foa-margin",
+            f"full SIFT pass, {SIZE[0]}x{SIZE[1]}",
+            full * 1e3,
+            "ms",
+            f"{len(foas)} FOAs on {len(scenes)} scenes, r={RADIUS}",
+        )
+    ]
     data = {"full_pass_seconds": full, "margins": {}}
     for margin in MARGINS:
         seconds = timings[f"margin {margin}"]["best"]
-        data["margins"][margin] = {"seconds": seconds, "pixels": pixels[margin], "agreement": agreement[margin]}
-        rows.append(row("foa-margin", f"one FOA, margin {margin} px", seconds * 1e3, "ms",
-                        f"{pixels[margin]:.0f} px; full pass / FOA {full / seconds:.0f}x; "
-                        f"word = full-image word for {agreement[margin]:.0%} of FOAs"))
+        data["margins"][margin] = {
+            "seconds": seconds,
+            "pixels": pixels[margin],
+            "agreement": agreement[margin],
+        }
+        rows.append(
+            row(
+                "foa-margin",
+                f"one FOA, margin {margin} px",
+                seconds * 1e3,
+                "ms",
+                f"{pixels[margin]:.0f} px; full pass / FOA {full / seconds:.0f}x; "
+                f"word = full-image word for {agreement[margin]:.0%} of FOAs",
+            )
+        )
     return {"data": data, "rows": rows, "checks": []}

@@ -90,7 +90,9 @@ def pose_cells(cell: float, headings: int):
 
 def fixed_foa_words(env, foas, seed: int):
     """State function: the words at ``foas``, with a codebook fitted as Saccade-Tree's is."""
-    images = [env.reset(seed=seed + i)[0]["image"] for i in range(EPUCK_AGENT_DEFAULTS["codebook_images"])]
+    images = [
+        env.reset(seed=seed + i)[0]["image"] for i in range(EPUCK_AGENT_DEFAULTS["codebook_images"])
+    ]
     codebook = Codebook(EPUCK_AGENT_DEFAULTS["n_codewords"], seed=seed).fit(images)
     extractor = FoaExtractor(codebook, EPUCK_AGENT_DEFAULTS["radius"], cache_size=0)
 
@@ -145,15 +147,38 @@ def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--states", default="pose,words", help=f"comma-separated, of {STATES} (default: both)")
-    parser.add_argument("--episodes", type=int, default=1000, help="learning episodes (default: 1000, "
-                        "as many as Saccade-Tree's default policy phases hold)")
+    parser.add_argument(
+        "--states", default="pose,words", help=f"comma-separated, of {STATES} (default: both)"
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=1000,
+        help="learning episodes (default: 1000, "
+        "as many as Saccade-Tree's default policy phases hold)",
+    )
     parser.add_argument("--cell", type=float, default=0.1, help="pose cell side, m (default: 0.1)")
-    parser.add_argument("--headings", type=int, default=12, help="heading sectors (default: 12, one per 30 deg turn)")
-    parser.add_argument("--foas", type=parse_foas, default=parse_foas("80,120,160,120,240,120"),
-                        help="FOA centres x,y,... for the words state (default: three across the horizon)")
-    parser.add_argument("--starts", type=int, default=EpuckTask.eval_starts, help="held-out start poses (default: 50)")
-    parser.add_argument("--seed", type=int, default=0, help="seeds learning and the codebook (default: 0)")
+    parser.add_argument(
+        "--headings",
+        type=int,
+        default=12,
+        help="heading sectors (default: 12, one per 30 deg turn)",
+    )
+    parser.add_argument(
+        "--foas",
+        type=parse_foas,
+        default=parse_foas("80,120,160,120,240,120"),
+        help="FOA centres x,y,... for the words state (default: three across the horizon)",
+    )
+    parser.add_argument(
+        "--starts",
+        type=int,
+        default=EpuckTask.eval_starts,
+        help="held-out start poses (default: 50)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seeds learning and the codebook (default: 0)"
+    )
     parser.add_argument("--summary", type=Path, default=None, help="write the results as JSON here")
     args = parser.parse_args(argv)
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]

@@ -50,7 +50,6 @@ EPUCK_AGENT_DEFAULTS = {
     "settle_tolerance": 0.05,
     "max_settle_phases": 3,
     "codebook_images": 60,
-    "cache_size": 0,  # camera images never recur exactly: hashing them would be wasted work
 }
 
 

@@ -78,3 +78,20 @@ def test_bad_configurations_raise_errors_that_name_the_value(codebook):
         FoaExtractor(codebook, radius=40).check_image(np.zeros((64, 64, 3), np.uint8))
     with pytest.raises(ValueError, match="uint8"):
         FoaExtractor(codebook, radius=5).check_image(np.zeros((64, 64, 3), np.float32))
+
+
+def test_margin_benchmark_reference_is_the_uncropped_word(textured_images, codebook):
+    # benchmarks/foa_margin.py scores a margin against the word of a full-image SIFT pass;
+    # with a margin that covers the whole image the extractor must give exactly that word.
+    from benchmarks.foa_margin import RADIUS, full_image_word
+
+    image = textured_images[3]
+    keypoints, descriptors = cv2.SIFT_create().detectAndCompute(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), None)
+    whole = FoaExtractor(codebook, radius=RADIUS, margin=max(image.shape), cache_size=0)
+    words = []
+    for x in range(RADIUS, image.shape[1] - RADIUS, 9):
+        for y in range(RADIUS, image.shape[0] - RADIUS, 9):
+            word = full_image_word(codebook, keypoints, descriptors, x, y)
+            assert whole.word(image, x, y) == word
+            words.append(word)
+    assert len(set(words)) > 2

@@ -1,0 +1,49 @@
+"""scripts/epuck_baselines.py: the pose binning, the state wrapper, and a tiny run of both baselines."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+
+import epuck_baselines  # noqa: E402
+
+
+def test_pose_cells_bin_position_and_heading():
+    state_of = epuck_baselines.pose_cells(cell=0.1, headings=12)
+    assert state_of(None, {"pose": np.array([-0.34, -0.34, 0.0])}) == (0, 0, 0)
+    assert state_of(None, {"pose": np.array([0.34, 0.05, math.pi / 2])}) == (6, 3, 3)
+    # -pi and +pi are one heading; positions on the walls stay in the outer cells
+    assert state_of(None, {"pose": np.array([0.0, 0.0, math.pi])}) == state_of(
+        None, {"pose": np.array([0.0, 0.0, -math.pi])}
+    )
+    assert state_of(None, {"pose": np.array([0.36, -0.36, 0.0])})[:2] == (6, 0)
+
+
+def test_foa_list_must_come_in_pairs():
+    assert epuck_baselines.parse_foas("1,2,3,4") == ((1, 2), (3, 4))
+    with pytest.raises(Exception, match="pairs"):
+        epuck_baselines.parse_foas("1,2,3")
+
+
+def test_unknown_state_kind_is_refused():
+    with pytest.raises(SystemExit, match="--states"):
+        epuck_baselines.main(["--states", "pixels"])
+
+
+def test_both_baselines_learn_and_evaluate(tmp_path):
+    summary = tmp_path / "baselines.json"
+    results = epuck_baselines.main(["--episodes", "3", "--starts", "2", "--summary", str(summary)])
+    assert [r["states"] for r in results] == ["pose", "words"]
+    for result in results:
+        assert result["n_states"] >= 1
+        assert 0.0 <= result["success_rate"] <= 1.0
+        assert result["success_rate"] + result["collision_rate"] + result[
+            "timeout_rate"
+        ] == pytest.approx(1.0)
+    words = results[1]
+    assert words["n_states"] > 1, "the words at three FOAs should vary over three episodes"
+    assert summary.exists()
