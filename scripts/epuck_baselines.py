@@ -97,8 +97,12 @@ def fixed_foa_words(env, foas, seed: int):
     extractor = FoaExtractor(codebook, EPUCK_AGENT_DEFAULTS["radius"], cache_size=0)
 
     def state_of(observation, info):
-        return tuple(extractor.word(observation["image"], x, y) for x, y in foas)
+        words = tuple(extractor.word(observation["image"], x, y) for x, y in foas)
+        state_of.read += len(words)
+        state_of.empty += words.count(codebook.empty)
+        return words
 
+    state_of.read = state_of.empty = 0  # how often a FOA held no keypoint (EMPTY)
     return state_of
 
 
@@ -130,6 +134,7 @@ def run(kind: str, task: EpuckTask, args) -> dict:
         "training_goal_rate_last_tenth": sum(r > 0 for r in agent.curve_[-tenth:]) / tenth,
         "training_seconds": seconds,
         **learned,
+        **({"empty_word_fraction": state_of.empty / state_of.read} if kind == "words" else {}),
     }
 
 
@@ -197,7 +202,12 @@ def main(argv=None) -> list[dict]:
             f"from {args.starts} held-out starts; {result['n_states']} states; goal in "
             f"{result['training_goal_rate_first_tenth']:.0%} of the first and "
             f"{result['training_goal_rate_last_tenth']:.0%} of the last tenth of training; "
-            f"{result['training_seconds']:.0f} s",
+            f"{result['training_seconds']:.0f} s"
+            + (
+                f"; {result['empty_word_fraction']:.0%} of the FOAs EMPTY"
+                if kind == "words"
+                else ""
+            ),
             flush=True,
         )
     if args.summary:

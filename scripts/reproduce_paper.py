@@ -734,7 +734,7 @@ class Report:
                 "leaves only the old cell-15 image reached, removed by pruning",
                 "node 4 removed",
                 f"all removed in {removed} of {len(records)} runs ({with_old_only} runs had such a leaf); "
-                f"{visited} kept leaves were visited while relearning, {greedy} are reached by greedy rollouts after it",
+                f"the {visited} kept were reached while relearning, {greedy} of them still by greedy rollouts after it",
             ),
             (
                 "states before -> after",

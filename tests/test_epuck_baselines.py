@@ -46,4 +46,5 @@ def test_both_baselines_learn_and_evaluate(tmp_path):
         ] == pytest.approx(1.0)
     words = results[1]
     assert words["n_states"] > 1, "the words at three FOAs should vary over three episodes"
+    assert 0.0 <= words["empty_word_fraction"] <= 1.0
     assert summary.exists()
