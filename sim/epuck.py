@@ -156,6 +156,11 @@ class EpuckServoEnv(gymnasium.Env):
             Odometry yaw of a turn macro-step (rad), in (0, pi]. Default 30 deg.
         forward_distance : float
             Odometry travel of a forward macro-step (m), in (0, 0.25]. Default 0.05.
+        contact_sensors : tuple of str
+            Main-ring sensors whose readings end a forward move (default
+            ``CONTACT_SENSORS``). ``("ps0", "ps1", "ps6", "ps7")`` also senses every
+            contact first (tests/test_epuck_env.py) and lets the robot pass closer
+            beside an object; docs/epuck.md, "Sensing".
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -166,6 +171,7 @@ class EpuckServoEnv(gymnasium.Env):
         render_mode: str | None = None,
         turn_angle: float = math.radians(30.0),
         forward_distance: float = 0.05,
+        contact_sensors: tuple[str, ...] = CONTACT_SENSORS,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -174,6 +180,11 @@ class EpuckServoEnv(gymnasium.Env):
         if not 0.0 < forward_distance <= 0.25:
             raise ValueError(
                 f"forward_distance must lie in (0, 0.25] metres, got {forward_distance!r}"
+            )
+        unknown = sorted(set(contact_sensors) - set(MAIN_RING))
+        if unknown or not contact_sensors:
+            raise ValueError(
+                f"contact_sensors must be a non-empty choice of {MAIN_RING}, got {contact_sensors!r}"
             )
         self.render_mode = render_mode
         self.turn_angle = float(turn_angle)
@@ -200,7 +211,7 @@ class EpuckServoEnv(gymnasium.Env):
             return int(self.model.sensor_adr[self.model.sensor(f"{ROBOT_PREFIX}/{name}").id])
 
         self._ir_addresses = np.array([sensor_address(name) for name in IR_SENSOR_NAMES])
-        self._contact_indices = np.array([IR_SENSOR_NAMES.index(n) for n in CONTACT_SENSORS])
+        self._contact_indices = np.array([IR_SENSOR_NAMES.index(n) for n in contact_sensors])
         self._contact_addresses = self._ir_addresses[self._contact_indices]
         self._top_indices = self._contact_indices + len(MAIN_RING)
         free_joint = self.model.joint(f"{ROBOT_PREFIX}/").id

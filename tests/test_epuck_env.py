@@ -222,9 +222,28 @@ def test_no_contact_goes_unsensed(env):
     """Driving straight, the IR rule fires before any contact, and names the kind of
     an object within its hit distance of the body: from random starts and from starts
     that graze the obstacle's and the goal's corners."""
-    object_geoms = [env.model.geom(name).id for name in OBJECTS]
     rng = np.random.default_rng(5)
     starts = [env.reset(seed=seed)[1]["pose"] for seed in range(10)] + grazing_starts(30, rng)
+    assert_sensed_before_contact(env, starts)
+
+
+def test_the_four_front_sensors_alone_sense_every_graze_first():
+    """The alternative rule without the side sensors ps2/ps5 (docs/epuck.md, "Sensing"):
+    it also fires before the body touches, from 1000 corner grazes."""
+    front = EpuckServoEnv(contact_sensors=("ps0", "ps1", "ps6", "ps7"))
+    try:
+        assert_sensed_before_contact(front, grazing_starts(1000, np.random.default_rng(11)))
+    finally:
+        front.close()
+
+
+def test_contact_sensors_must_be_main_ring_sensors():
+    with pytest.raises(ValueError, match="contact_sensors"):
+        EpuckServoEnv(contact_sensors=("ps0", "top0"))
+
+
+def assert_sensed_before_contact(env, starts):
+    object_geoms = [env.model.geom(name).id for name in OBJECTS]
     for start in starts:
         env.reset(options={"pose": start})
         env.data.ctrl[:] = 6.25
