@@ -5,7 +5,9 @@
 
 Reports ``success_rate`` (goal reached), ``collision_rate`` (obstacle or wall
 hit), ``mean_steps_to_goal`` (over successful episodes) and the same figures
-for a uniformly random policy from the same starts.
+for a uniformly random policy from the same starts. The rollouts use the task the
+model was trained on (turn angle, forward step, episode length), read from
+``config.json`` beside the model; without one, ``train_epuck.py``'s defaults.
 """
 
 from __future__ import annotations
@@ -64,6 +66,27 @@ def evaluate(agent, starts: int, seed: int, env=None) -> dict:
     return {**learned, "starts": starts, "seed": seed, "random": random}
 
 
+def training_task(model: Path):
+    """The task the model was trained on: ``config.json`` of its run folder, else the defaults.
+
+    Rollouts must use the training's turn angle, forward step and episode length;
+    train_epuck.py writes them under ``"task"`` in the run folder's ``config.json``.
+    """
+    from train_epuck import EpuckTask  # here: train_epuck imports this module
+
+    config = model.parent / "config.json"
+    if not config.exists():
+        return EpuckTask()
+    try:
+        settings = json.loads(config.read_text())["task"]
+        return EpuckTask(**settings)
+    except (ValueError, KeyError, TypeError) as error:
+        raise SystemExit(
+            f"error: {config} does not hold train_epuck.py's task settings ({error}); "
+            "move the model out of that folder to evaluate it on the default task"
+        ) from error
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -85,7 +108,12 @@ def main(argv=None) -> dict:
         agent = SaccadeTreeAgent.load(args.model)
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(f"error: {error}") from error
-    result = evaluate(agent, args.starts, args.seed)
+    task = training_task(args.model)
+    print(
+        f"task: {task.turn_angle_deg} deg turns, {task.forward_distance} m forward, "
+        f"at most {task.max_episode_steps} steps"
+    )
+    result = evaluate(agent, args.starts, args.seed, task.make_env())
     print(
         f"learned: success {result['success_rate']:.0%}  collision {result['collision_rate']:.0%}  "
         f"steps to goal {result['mean_steps_to_goal']}\n"

@@ -49,6 +49,20 @@ def test_run_folder_holds_everything(whole_run):
     SaccadeTreeAgent.load(whole_run / "model.json")
 
 
+def test_eval_script_rolls_out_on_the_training_task(whole_run, tmp_path):
+    summary = tmp_path / "eval.json"
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "eval_epuck.py"), "--model", str(whole_run / "model.json"),
+         "--starts", "2", "--seed", "1000", "--summary", str(summary)],
+        capture_output=True, text=True, timeout=240, check=True, cwd=ROOT,
+    )
+    assert "at most 15 steps" in done.stdout  # TINY's --max-episode-steps, not the env's 100
+    result = json.loads(summary.read_text())
+    assert result["starts"] == 2
+    for figures in (result, result["random"]):
+        assert figures["success_rate"] + figures["collision_rate"] + figures["timeout_rate"] == 1.0
+
+
 def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
     log = whole_run / "log.mcap"
     doctor = shutil.which("pymcap-cli")
