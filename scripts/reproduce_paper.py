@@ -332,14 +332,14 @@ def run_fig6(job: Job) -> dict:
 
 
 def run_fig7a(job: Job) -> dict:
-    method = "rlvc" if job.variant == "rlvc" else "saccade-tree"
+    method = "rlvc" if job.variant.startswith("rlvc") else "saccade-tree"
     task = train_gridworld.GridworldTask(
         image_source="scenes", n_views=job.profile.scene_views, method=method
     )
     config = gridworld_config(
         job,
         radius=50,
-        n_codewords=5,
+        n_codewords=RLVC_OWN_CODEWORDS if job.variant == "rlvc-own" else 5,
         extractor="f2" if method == "rlvc" else job.variant,
         max_episodes=job.profile.fig7a_episodes,
         max_iterations=job.profile.fig7a_iterations,
@@ -394,13 +394,17 @@ RUNNERS = {
     "fig7b": run_fig7b,
     "recognition": run_recognition,
 }
+RLVC_OWN_CODEWORDS = 50
+"""Fig. 7a's extra RLVC run: with the paper's 5 codewords nearly every word occurs in every
+640x480 view, so presence tests cannot tell the cells apart; RLVC gets a codebook of its own."""
+
 VARIANTS = {
     "fig2": ("1", "2", "3", "4"),
     "fig3": ("",),
     "fig4": ("",),
     "fig5": ("no-history", "history"),
     "fig6": ("",),
-    "fig7a": ("f1", "f2", "rlvc"),
+    "fig7a": ("f1", "f2", "rlvc", "rlvc-own"),
     "fig7b": ("f1", "f2"),
     "recognition": ("",),
 }
@@ -757,10 +761,12 @@ class Report:
         variants = VARIANTS["fig7a"]
         keys = ("sri", "n_states", "avg_depth")
         title = f"Fig. 7a: 4x4 grid of natural scenes, {self.profile.scene_views} views, r = 50, 5 codewords"
-        found = self.bar_figure("fig7a", ["f1", "f2", "RLVC"], keys, title, "fig7a.png")
+        names = {"f1": "f1", "f2": "f2", "rlvc": "RLVC", "rlvc-own": f"RLVC, {RLVC_OWN_CODEWORDS} codewords"}
+        labels = [names[v].replace(", ", "\n") for v in variants]
+        found = self.bar_figure("fig7a", labels, keys, title, "fig7a.png")
         rows = []
         for variant in variants:
-            name = "RLVC" if variant == "rlvc" else variant
+            name = names[variant]
             rows += [
                 (f"{name}: {key}", "bar chart", mean_std(found[(variant, key)])) for key in keys
             ]
@@ -782,28 +788,32 @@ class Report:
             v: values(self.records, "fig7a", v, "greedy_perception_per_decision.seconds")
             for v in variants
         }
-        # A one-leaf RLVC tree perceives nothing; compare the runs whose tree tests something.
-        testing = [i for i, p in enumerate(pixels["rlvc"]) if p > 0]
-        rlvc_pixels = np.mean([pixels["rlvc"][i] for i in testing]) if testing else 0.0
-        rlvc_seconds = np.mean([seconds["rlvc"][i] for i in testing]) if testing else 0.0
-        for variant in ("f1", "f2"):
-            if pixels[variant] and testing:
-                rows.append(
-                    (
-                        f"perception cost per decision, RLVC / {variant}",
-                        "RLVC costs more",
-                        f"pixels x{rlvc_pixels / np.mean(pixels[variant]):.3g}, SIFT seconds "
-                        f"x{rlvc_seconds / np.mean(seconds[variant]):.3g} (RLVC: the "
-                        f"{len(testing)} of {len(pixels['rlvc'])} runs whose tree has a test)",
+        for rlvc in ("rlvc", "rlvc-own"):
+            # A one-leaf RLVC tree perceives nothing; compare the runs whose tree tests something.
+            testing = [i for i, p in enumerate(pixels[rlvc]) if p > 0]
+            rlvc_pixels = np.mean([pixels[rlvc][i] for i in testing]) if testing else 0.0
+            rlvc_seconds = np.mean([seconds[rlvc][i] for i in testing]) if testing else 0.0
+            for variant in ("f1", "f2"):
+                if pixels[variant] and testing:
+                    rows.append(
+                        (
+                            f"perception cost per decision, {names[rlvc]} / {variant}",
+                            "RLVC costs more",
+                            f"pixels x{rlvc_pixels / np.mean(pixels[variant]):.3g}, SIFT seconds "
+                            f"x{rlvc_seconds / np.mean(seconds[variant]):.3g} (RLVC: the "
+                            f"{len(testing)} of {len(pixels[rlvc])} runs whose tree has a test)",
+                        )
                     )
-                )
         self.table(
             "Fig. 7a: invariance, navigation over natural scenes",
             rows,
             [
                 "Paper: f2 more invariant (lower SRI) than f1, RLVC lowest SRI at more computation, "
                 "depths nearly equal. SRI over the free cells' views; perception cost measured "
-                "with the word cache off, one greedy decision per view. Plot: `fig7a.png`."
+                "with the word cache off, one greedy decision per view. Plot: `fig7a.png`. "
+                f"`RLVC, {RLVC_OWN_CODEWORDS} codewords` is not in the paper: with 5 codewords nearly "
+                "every word occurs somewhere in every view, so RLVC's presence tests cannot tell "
+                f"the cells apart; with a codebook of {RLVC_OWN_CODEWORDS} words of its own they can."
             ],
         )
 
