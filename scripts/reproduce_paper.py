@@ -344,7 +344,26 @@ def run_fig7a(job: Job) -> dict:
         max_episodes=job.profile.fig7a_episodes,
         max_iterations=job.profile.fig7a_iterations,
     )
-    return gridworld_run(task, config)[2]
+    agent, env, summary = gridworld_run(task, config)
+    if method == "rlvc":
+        summary["word_presence"] = word_presence(agent, env, job.profile.scene_views)
+    return summary
+
+
+def word_presence(agent, env, n_views: int) -> dict:
+    """What RLVC's tests can see: how often each codeword occurs in the free cells' views."""
+    grid = env.unwrapped
+    bags = [
+        agent.extractor_.bag_of_words(grid.cell_image(cell, view))
+        for cell in grid.free_cells()
+        for view in range(n_views)
+    ]
+    n_words = agent.codebook_.n_codewords
+    return {
+        "views": len(bags),
+        "present_fraction": sum(len(bag) for bag in bags) / (len(bags) * n_words),
+        "distinct_bags": len(set(bags)),
+    }
 
 
 def recognition_run(task, config) -> dict:
@@ -770,6 +789,18 @@ class Report:
             rows += [
                 (f"{name}: {key}", "bar chart", mean_std(found[(variant, key)])) for key in keys
             ]
+            if variant.startswith("rlvc"):
+                presence = values(self.records, "fig7a", variant, "word_presence.present_fraction")
+                bags = values(self.records, "fig7a", variant, "word_presence.distinct_bags")
+                views = values(self.records, "fig7a", variant, "word_presence.views")
+                rows.append(
+                    (
+                        f"{name}: words present in a view / distinct bags of words",
+                        "n/a",
+                        f"{mean_std(presence)} of the codewords / {mean_std(bags)} bags over "
+                        f"{views[0] if views else 0} views",
+                    )
+                )
             solved = values(self.records, "fig7a", variant, "greedy_success_rate")
             optimal = values(self.records, "fig7a", variant, "policy_optimal_fraction")
             rows.append(

@@ -2,7 +2,7 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 shared cores in about 6 minutes (338 s measured), then evaluates the
+learns on 2 shared cores in about 6 minutes (338-393 s measured), then evaluates the
 greedy policy from 50 held-out start poses beside a random policy. The run folder
 holds config.json, checkpoint.json (after every iteration), model.json,
 summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
