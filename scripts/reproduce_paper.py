@@ -798,7 +798,7 @@ class Report:
                         f"{name}: words present in a view / distinct bags of words",
                         "n/a",
                         f"{mean_std(presence)} of the codewords / {mean_std(bags)} bags over "
-                        f"{views[0] if views else 0} views",
+                        f"{int(views[0]) if views else 0} views",
                     )
                 )
             solved = values(self.records, "fig7a", variant, "greedy_success_rate")
