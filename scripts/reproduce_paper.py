@@ -77,6 +77,10 @@ FIG5_SHARED_CELLS = (2, 5, 12, 15)
 FIG6_CELL = 15
 """The cell whose image is replaced after convergence (paper III.D)."""
 
+RLVC_OWN_CODEWORDS = 50
+"""Fig. 7a's extra RLVC run: with the paper's 5 codewords nearly every word occurs in every
+640x480 view, so presence tests cannot tell the cells apart; RLVC gets a codebook of its own."""
+
 
 @dataclass(frozen=True)
 class Profile:
@@ -413,10 +417,6 @@ RUNNERS = {
     "fig7b": run_fig7b,
     "recognition": run_recognition,
 }
-RLVC_OWN_CODEWORDS = 50
-"""Fig. 7a's extra RLVC run: with the paper's 5 codewords nearly every word occurs in every
-640x480 view, so presence tests cannot tell the cells apart; RLVC gets a codebook of its own."""
-
 VARIANTS = {
     "fig2": ("1", "2", "3", "4"),
     "fig3": ("",),
