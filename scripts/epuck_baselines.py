@@ -20,7 +20,6 @@ greedy rollouts from the held-out start poses, beside a random policy.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -29,6 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import gymnasium  # noqa: E402
+import runkit  # noqa: E402
 from eval_epuck import rates  # noqa: E402
 from train_epuck import EPUCK_AGENT_DEFAULTS, EpuckTask  # noqa: E402
 
@@ -211,8 +211,7 @@ def main(argv=None) -> list[dict]:
             flush=True,
         )
     if args.summary:
-        args.summary.parent.mkdir(parents=True, exist_ok=True)
-        args.summary.write_text(json.dumps(results, indent=2))
+        runkit.write_summary_file(args.summary, results)
     return results
 
 

@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import runkit  # noqa: E402  (puts the repository root on the path)
 
 from learner import SaccadeTreeAgent  # noqa: E402
 from learner.evaluation import greedy_rollout  # noqa: E402
@@ -120,8 +122,7 @@ def main(argv=None) -> dict:
         f"random:  success {result['random']['success_rate']:.0%}  collision {result['random']['collision_rate']:.0%}"
     )
     if args.summary:
-        args.summary.parent.mkdir(parents=True, exist_ok=True)
-        args.summary.write_text(json.dumps(result, indent=2))
+        runkit.write_summary_file(args.summary, result)
     return result
 
 

@@ -152,8 +152,13 @@ def _exit_on_sigterm(signum, frame):
 def write_summary(args, run: RunFolder, summary: dict) -> None:
     run.write_json("summary.json", summary)
     if args.summary:
-        Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.summary).write_text(json.dumps(summary, indent=2, default=_json_default))
+        write_summary_file(args.summary, summary)
+
+
+def write_summary_file(path, summary) -> None:
+    """Write ``summary`` as JSON to the ``--summary`` path, creating its folder."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(summary, indent=2, default=_json_default))
 
 
 def agent_config(args) -> AgentConfig:
