@@ -44,7 +44,7 @@ from learner.events import (
     PhaseEvent,
     StepEvent,
 )
-from learner.foa import FoaExtractor
+from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import History
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
 from learner.percept import Percept
@@ -107,6 +107,7 @@ class SaccadeTreeAgent:
         resume: bool = False,
         on_iteration=None,
         codebook: Codebook | None = None,
+        evaluate=None,
     ) -> SaccadeTreeAgent:
         """Run Table I on ``env`` (a Gymnasium environment with a discrete action space).
 
@@ -125,6 +126,12 @@ class SaccadeTreeAgent:
             ``on_iteration(agent)`` after each iteration, e.g. to save a checkpoint.
         codebook : Codebook, optional
             A fitted codebook to use instead of fitting one on images gathered from ``env``.
+        evaluate : callable, optional
+            ``evaluate(agent) -> float`` after every policy phase, e.g. the greedy success
+            rate from fixed held-out starts; it is stored as ``greedy_success`` in the
+            phase's record of ``curve_``, sent with its :class:`PhaseEvent` and shown in
+            the progress bar. It must leave the agent's random generator alone (greedy
+            rollouts do), so that it never changes what is learned.
         """
         callback = CallbackList(
             list(callbacks) if not isinstance(callbacks, Callback) else [callbacks]
@@ -151,11 +158,12 @@ class SaccadeTreeAgent:
                 # Each iteration reseeds the environment from the agent's own generator,
                 # so a run resumed from a checkpoint continues exactly as it would have.
                 self._env_seed = int(self.rng_.integers(2**31 - 1))
-                self._iterate(env, callback)
+                self._iterate(env, callback, evaluate)
                 bar.update(1)
-                bar.set_postfix(
-                    states=self.tree_.n_leaves, depth=f"{self.tree_.average_depth():.2f}"
-                )
+                shown = {"states": self.tree_.n_leaves, "depth": f"{self.tree_.average_depth():.2f}"}
+                if self.curve_[-1].get("greedy_success") is not None:
+                    shown["greedy"] = f"{self.curve_[-1]['greedy_success']:.0%}"
+                bar.set_postfix(shown)
                 if on_iteration is not None:
                     on_iteration(self)
         finally:
@@ -193,6 +201,8 @@ class SaccadeTreeAgent:
             "pixels_processed": extractor.pixels_processed,
             "seconds": extractor.seconds,
             "cache_hits": extractor.cache_hits,
+            "words_read": extractor.words_read,
+            "empty_fraction": extractor.empty_words / max(extractor.words_read, 1),
         }
 
     def summary(self) -> dict:
@@ -273,7 +283,7 @@ class SaccadeTreeAgent:
         agent = agent_class(AgentConfig.from_dict(data["config"]))
         agent.image_shape_ = tuple(data["image_shape"])
         agent.action_names_ = tuple(data["action_names"])
-        agent.codebook_ = Codebook.from_dict(data["codebook"])
+        agent.codebook_ = codebook_from_dict(data["codebook"])
         agent._build_perception()
         agent.tree_ = SaccadeTree.from_dict(data["tree"])
         agent.q_table_ = QTable.from_dict(data["q_table"])
@@ -318,8 +328,7 @@ class SaccadeTreeAgent:
         images = self._gather_codebook_images(env)
         image = images[0]
         if codebook is None:
-            codebook = Codebook(config.n_codewords, config.codebook_max_descriptors, config.seed)
-            codebook.fit(images)
+            codebook = make_codebook(config).fit(images)
         elif codebook.centers_ is None:
             raise ValueError("the codebook passed to learn() is not fitted")
         self.codebook_ = codebook
@@ -380,7 +389,7 @@ class SaccadeTreeAgent:
         return Percept(image, self.extractor_, history if history is not None else self._history)
 
     # -- Table I -------------------------------------------------------------------
-    def _iterate(self, env, callback: CallbackList) -> None:
+    def _iterate(self, env, callback: CallbackList, evaluate=None) -> None:
         """One pass of Table I's loop: tree-update phase, refinement, policy phase.
 
         A phase that finds no aliased leaf ends learning only once Q has settled:
@@ -412,14 +421,21 @@ class SaccadeTreeAgent:
             _, stats = self._run_phase(env, POLICY, callback, epsilon=config.settle_epsilon)
         else:
             _, stats = self._run_phase(env, POLICY, callback)
-        self._end_phase(POLICY, stats, callback)
+        greedy = None if evaluate is None else float(evaluate(self))
+        self._end_phase(POLICY, stats, callback, greedy_success=greedy)
 
     def _refine(self, aliased: list[int], memories: dict[int, LeafMemory]) -> int:
         """Table III for every aliased leaf; returns the number of leaves split."""
         self.unresolved_ = set()
         n_splits = 0
         for leaf in aliased:
-            split = best_split(memories[leaf], self.q_table_.n_actions, self.config.min_gain)
+            split = best_split(
+                memories[leaf],
+                self.q_table_.n_actions,
+                self.config.min_gain,
+                self.config.min_child_items,
+                self.config.max_p_value,
+            )
             if split is None:
                 self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
                 self.unresolved_.add(leaf)
@@ -538,7 +554,9 @@ class SaccadeTreeAgent:
             return env.reset(seed=seed)
         return env.reset()
 
-    def _end_phase(self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0) -> None:
+    def _end_phase(
+        self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0, greedy_success=None
+    ) -> None:
         record = {
             "phase": self.phase_index_,
             "kind": kind,
@@ -550,6 +568,7 @@ class SaccadeTreeAgent:
             "steps": stats.steps,
             "n_aliased": n_aliased,
             "n_splits": n_splits,
+            "greedy_success": greedy_success,
         }
         self.curve_.append(record)
         callback.on_phase_end(
@@ -563,6 +582,7 @@ class SaccadeTreeAgent:
                 stats.success_rate,
                 n_aliased,
                 n_splits,
+                greedy_success,
             )
         )
         self.phase_index_ += 1

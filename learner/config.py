@@ -24,7 +24,8 @@ class AgentConfig:
     n_codewords: int = 5
     """``|T|``, k-means clusters of SIFT descriptors (section II.A); EMPTY is one more value."""
     extractor: str = "f2"
-    """Which keypoint in the FOA gives the word: ``f1`` nearest the centre, ``f2`` strongest (eq. 1)."""
+    """What gives a FOA its word: the keypoint nearest the centre (``f1``) or the strongest one
+    (``f2``) of eq. 1, or the FOA disc's ``colour`` (:mod:`learner.colour`, never EMPTY)."""
     candidate_mode: str = "random"
     """``random`` FOAs, or ``relative`` to the end of the saccade that led to the leaf (section II.D)."""
     relative_step: int = 0
@@ -51,6 +52,12 @@ class AgentConfig:
     """``aliasingThreshold`` of Table II, on the variance of Delta per action."""
     min_gain: float = 1e-6
     """Smallest variance reduction (eq. 6) that justifies a split."""
+    min_child_items: int = 1
+    """Memory items a value needs to get a child of its own in a split; rarer values go with
+    the commonest one (learner/refinement.py). 1 (the paper): every observed value."""
+    max_p_value: float = 1.0
+    """A split must pass the F-test of its variance reduction at this level (learner/refinement.py,
+    as U-Tree's splits pass a statistical test). 1 (the paper): no test."""
     settle_tolerance: float = 0.02
     """Q has settled when, in a tree-update phase, every (leaf, action) tried has a mean
     |Delta| below this (SPEC.md 3: no aliasing is not yet a learned policy)."""
@@ -90,6 +97,7 @@ class AgentConfig:
             "n_candidates",
             "history_depth",
             "mem_threshold",
+            "min_child_items",
             "relative_step",
             "max_settle_phases",
         ):
@@ -113,6 +121,8 @@ class AgentConfig:
         for name in ("epsilon", "settle_epsilon"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not 0 < self.max_p_value <= 1:
+            raise ValueError(f"max_p_value must be in (0, 1], got {self.max_p_value!r}")
         if self.temperature <= 0:
             raise ValueError(f"temperature must be positive, got {self.temperature!r}")
         for name in ("aliasing_threshold", "min_gain", "settle_tolerance"):

@@ -74,6 +74,7 @@ class PhaseEvent:
     success_rate: float
     n_aliased: int  # aliased leaves found (tree-update phases; 0 otherwise)
     n_splits: int  # leaves split after this phase
+    greedy_success: float | None = None  # learn(evaluate=...)'s figure after a policy phase
 
 
 class Callback:

@@ -10,8 +10,12 @@ needs, keypoints are detected in the crop only, those whose centre lies within
   reading of the paper's "highest magnitude".
 
 Its descriptor maps to the nearest codeword; with no keypoint in the FOA the
-word is ``EMPTY`` (``n_codewords``). The cost is O(pi r^2) pixels per FOA, never
-a full-image pass (section IV).
+word is ``EMPTY`` (``n_codewords``). The e-puck's default is the third word,
+
+- ``colour``: the colour word of :mod:`learner.colour` (mean colour and lightness
+  spread of the FOA disc, never EMPTY), for renders where keypoints are scarce.
+
+The cost is O(pi r^2) pixels per FOA, never a full-image pass (section IV).
 """
 
 from __future__ import annotations
@@ -24,8 +28,27 @@ import cv2
 import numpy as np
 
 from learner.codebook import Codebook, to_gray
+from learner.colour import ColourCodebook
 
-EXTRACTORS = ("f1", "f2")
+KEYPOINT_EXTRACTORS = ("f1", "f2")
+EXTRACTORS = (*KEYPOINT_EXTRACTORS, "colour")
+
+
+def make_codebook(config) -> Codebook | ColourCodebook:
+    """The unfitted codebook the ``extractor`` of an :class:`AgentConfig` reads words from."""
+    if config.extractor == "colour":
+        return ColourCodebook(config.n_codewords, config.radius, seed=config.seed)
+    return Codebook(config.n_codewords, config.codebook_max_descriptors, config.seed)
+
+
+def codebook_from_dict(data: dict) -> Codebook | ColourCodebook:
+    """Inverse of ``codebook.to_dict()`` for either kind (models saved before colour words are SIFT)."""
+    kind = data.get("kind", "sift")
+    if kind == ColourCodebook.kind:
+        return ColourCodebook.from_dict(data)
+    if kind == "sift":
+        return Codebook.from_dict(data)
+    raise ValueError(f"unknown codebook kind {kind!r}; known kinds are 'sift' and 'colour'")
 
 
 def valid_centre_ranges(width: int, height: int, radius: int) -> tuple[range, range]:
@@ -48,8 +71,9 @@ class FoaExtractor:
         The fitted codebook of section II.A.
     radius : int
         FOA radius ``r`` in pixels.
-    extractor : {"f1", "f2"}
-        Which keypoint inside the FOA gives the word (eq. 1).
+    extractor : {"f1", "f2", "colour"}
+        Which keypoint inside the FOA gives the word (eq. 1), or the FOA's colour
+        (``codebook`` is then a :class:`learner.colour.ColourCodebook`).
     margin : int
         Extra pixels cropped around the FOA so that SIFT can detect keypoints
         near the circle's edge (it ignores a border and needs a window).
@@ -60,7 +84,7 @@ class FoaExtractor:
 
     def __init__(
         self,
-        codebook: Codebook,
+        codebook: Codebook | ColourCodebook,
         radius: int,
         extractor: str = "f2",
         margin: int = 8,
@@ -72,6 +96,15 @@ class FoaExtractor:
             raise ValueError(f"extractor must be one of {EXTRACTORS}, got {extractor!r}")
         if margin < 0:
             raise ValueError(f"margin must be >= 0, got {margin!r}")
+        if (extractor == "colour") != isinstance(codebook, ColourCodebook):
+            raise ValueError(
+                f"extractor {extractor!r} needs a {'colour' if extractor == 'colour' else 'SIFT'} "
+                f"codebook, got a {type(codebook).__name__}"
+            )
+        if extractor == "colour" and codebook.radius != int(radius):
+            raise ValueError(
+                f"the colour codebook was fitted on FOAs of radius {codebook.radius}, not {radius}"
+            )
         self.codebook = codebook
         self.radius = int(radius)
         self.extractor = extractor
@@ -82,11 +115,14 @@ class FoaExtractor:
         self.reset_counters()
 
     def reset_counters(self) -> None:
-        """Zero the cost counters (extractions run, pixels processed, seconds, cache hits)."""
+        """Zero the counters (extractions run, pixels processed, seconds, cache hits, words
+        read and how many of them were EMPTY)."""
         self.n_extractions = 0
         self.pixels_processed = 0
         self.seconds = 0.0
         self.cache_hits = 0
+        self.words_read = 0
+        self.empty_words = 0
 
     @staticmethod
     def image_key(image: np.ndarray) -> tuple:
@@ -113,16 +149,17 @@ class FoaExtractor:
 
     def word(self, image: np.ndarray, x: int, y: int, key: tuple | None = None) -> int:
         """The codeword at the FOA centred at ``(x, y)`` of ``image`` (EMPTY if no keypoint)."""
-        if self.cache_size and key is not None:
-            cached = self._cache.get((key, x, y))
-            if cached is not None:
-                self.cache_hits += 1
-                return cached
-        started = time.perf_counter()
-        word = self._compute(image, x, y)
-        self.seconds += time.perf_counter() - started
-        if self.cache_size and key is not None:
-            self._remember((key, x, y), word)
+        self.words_read += 1
+        word = self._cache.get((key, x, y)) if self.cache_size and key is not None else None
+        if word is not None:
+            self.cache_hits += 1
+        else:
+            started = time.perf_counter()
+            word = self._compute(image, x, y)
+            self.seconds += time.perf_counter() - started
+            if self.cache_size and key is not None:
+                self._remember((key, x, y), word)
+        self.empty_words += word == self.codebook.empty
         return word
 
     def bag_of_words(self, image: np.ndarray, key: tuple | None = None) -> frozenset[int]:
@@ -154,6 +191,10 @@ class FoaExtractor:
             self._cache.popitem(last=False)
 
     def _compute(self, image: np.ndarray, x: int, y: int) -> int:
+        if self.extractor == "colour":
+            self.n_extractions += 1
+            self.pixels_processed += self.codebook.mask.size
+            return int(self.codebook.predict(self.codebook.features(image, x, y))[0])
         height, width = image.shape[:2]
         reach = self.radius + self.margin
         x0, y0 = max(0, x - reach), max(0, y - reach)

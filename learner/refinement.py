@@ -16,21 +16,35 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import f as f_distribution
 
 from learner.memory import LeafMemory
 
 
 def variance_reduction(deltas: np.ndarray, values: np.ndarray) -> float:
     """eq. 6 for one action and one candidate: ``sigma^2(L_a) - sum_c w_c sigma^2(L_{a,p,c})``."""
+    return split_statistics(deltas, values)[0]
+
+
+def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """eq. 6's reduction and the p-value of its F-test (1 where the test is undefined)."""
     deltas = np.asarray(deltas, dtype=np.float64)
     values = np.asarray(values)
     if deltas.size < 2:
-        return 0.0
+        return 0.0, 1.0
     within = 0.0
-    for value in np.unique(values):
+    groups = np.unique(values)
+    for value in groups:
         group = deltas[values == value]
         within += group.size / deltas.size * group.var()
-    return float(deltas.var() - within)
+    gain = float(deltas.var() - within)
+    k, n = groups.size, deltas.size
+    if k < 2 or n <= k:
+        return gain, 1.0
+    if within <= 0.0:
+        return gain, 0.0 if gain > 0.0 else 1.0
+    statistic = (gain / (k - 1)) / (within * n / (n - k) / n)
+    return gain, float(f_distribution.sf(statistic, k - 1, n - k))
 
 
 @dataclass(frozen=True)
@@ -43,23 +57,47 @@ class Split:
     value_counts: dict  # value read at p* -> number of items (all actions), the new children
 
 
-def best_split(memory: LeafMemory, n_actions: int, min_gain: float = 1e-9) -> Split | None:
+def pooled_values(values: np.ndarray, min_items: int) -> np.ndarray:
+    """One candidate's column of values with each value read fewer than ``min_items`` times
+    replaced by the commonest value (ties: the lowest), the child that would take its items."""
+    observed, counts = np.unique(values, return_counts=True)
+    rare = observed[counts < min_items]
+    if rare.size == 0:
+        return values
+    commonest = observed[np.argmax(counts)]
+    return np.where(np.isin(values, rare), commonest, values)
+
+
+def best_split(
+    memory: LeafMemory,
+    n_actions: int,
+    min_gain: float = 1e-9,
+    min_child_items: int = 1,
+    max_p_value: float = 1.0,
+) -> Split | None:
     """``[p*, a*]`` of eq. 6 over all candidates and actions, or None when no gain exceeds ``min_gain``.
 
     Ties go to the first candidate, then the lowest action, so the choice is
-    deterministic. Candidates that read one value on every item cannot split.
+    deterministic. Candidates that read one value on every item cannot split, nor
+    can those with fewer than two values read on ``min_child_items`` items or more.
     """
     if len(memory) == 0 or not memory.candidates:
         return None
-    values, actions, deltas = memory.values, memory.actions, memory.deltas
+    actions, deltas = memory.actions, memory.deltas
+    values = np.column_stack(
+        [pooled_values(column, min_child_items) for column in memory.values.T]
+    ).reshape(len(memory), len(memory.candidates))
     best: tuple[float, int, int] | None = None
     for action in range(n_actions):
         chosen = actions == action
         if chosen.sum() < 2:
             continue
         for candidate in range(len(memory.candidates)):
-            gain = variance_reduction(deltas[chosen], values[chosen, candidate])
-            if gain > min_gain and (best is None or gain > best[0]):
+            if max_p_value < 1.0:
+                gain, p_value = split_statistics(deltas[chosen], values[chosen, candidate])
+            else:
+                gain, p_value = variance_reduction(deltas[chosen], values[chosen, candidate]), 0.0
+            if gain > min_gain and p_value < max_p_value and (best is None or gain > best[0]):
                 best = (gain, candidate, action)
     if best is None:
         return None

@@ -112,6 +112,7 @@ JSON_SCHEMAS: dict[str, dict] = {
             "success_rate": _NULLABLE_NUMBER,
             "n_aliased": _INTEGER,
             "n_splits": _INTEGER,
+            "greedy_success": _NULLABLE_NUMBER,
         },
         "The end of a phase with the measures of SPEC.md 5 (learner.events.PhaseEvent).",
     ),

@@ -412,6 +412,7 @@ class McapRecorder(Callback):
                     "success_rate": event.success_rate,
                     "n_aliased": event.n_aliased,
                     "n_splits": event.n_splits,
+                    "greedy_success": event.greedy_success,
                 }
             ),
             int(event.time_ns),

@@ -9,9 +9,9 @@ greedy rollouts from the held-out start poses, beside a random policy.
   is the true pose, binned into cells of ``--cell`` metres and ``--headings``
   heading sectors. It tells whether the task can be learned in this many episodes
   once the agent knows where it is.
-- ``words``: the state is the tuple of codewords (eq. 1) at a fixed row of FOAs
-  across the image (``--foas``), with the codebook Saccade-Tree would fit. It
-  tells how much the words at a few FOAs say about where to go.
+- ``words``: the state is the tuple of words at a fixed row of FOAs across the
+  image (``--foas``), read as the default Saccade-Tree agent reads them (word kind,
+  radius, codebook). It tells how much the words at a few FOAs say about where to go.
 
     python scripts/epuck_baselines.py                       # both, 1000 episodes each
     python scripts/epuck_baselines.py --states pose --episodes 200 --starts 5   # quick
@@ -32,8 +32,8 @@ import runkit  # noqa: E402
 from eval_epuck import rates  # noqa: E402
 from train_epuck import EPUCK_AGENT_DEFAULTS, EpuckTask  # noqa: E402
 
-from learner.codebook import Codebook  # noqa: E402
-from learner.foa import FoaExtractor  # noqa: E402
+from learner import AgentConfig  # noqa: E402
+from learner.foa import FoaExtractor, make_codebook  # noqa: E402
 from learner.tabular import TabularQAgent  # noqa: E402
 from sim.arena import ARENA_SIZE  # noqa: E402
 
@@ -89,12 +89,12 @@ def pose_cells(cell: float, headings: int):
 
 
 def fixed_foa_words(env, foas, seed: int):
-    """State function: the words at ``foas``, with a codebook fitted as Saccade-Tree's is."""
-    images = [
-        env.reset(seed=seed + i)[0]["image"] for i in range(EPUCK_AGENT_DEFAULTS["codebook_images"])
-    ]
-    codebook = Codebook(EPUCK_AGENT_DEFAULTS["n_codewords"], seed=seed).fit(images)
-    extractor = FoaExtractor(codebook, EPUCK_AGENT_DEFAULTS["radius"], cache_size=0)
+    """State function: the words at ``foas``, read and with a codebook fitted as the default
+    Saccade-Tree agent's are (``EPUCK_AGENT_DEFAULTS``: word kind, radius, codebook size)."""
+    config = AgentConfig(**{**EPUCK_AGENT_DEFAULTS, "seed": seed})
+    images = [env.reset(seed=seed + i)[0]["image"] for i in range(config.codebook_images)]
+    codebook = make_codebook(config).fit(images)
+    extractor = FoaExtractor(codebook, config.radius, config.extractor, cache_size=0)
 
     def state_of(observation, info):
         words = tuple(extractor.word(observation["image"], x, y) for x, y in foas)

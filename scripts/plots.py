@@ -102,8 +102,18 @@ def draw_tree(
 def plot_learning_curve(
     curve: list[dict], path: Path, reference: float | None = None, title: str = ""
 ) -> Path:
-    """Mean return per phase (policy and tree-update phases apart) and the number of states."""
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    """Mean return per phase (policy and tree-update phases apart) and the number of states;
+    with the greedy success measured after policy phases (``learn(evaluate=...)``) a third panel."""
+    evaluated = [r for r in curve if r.get("greedy_success") is not None]
+    figure, panels = plt.subplots(3 if evaluated else 2, 1, figsize=(7, 7 if evaluated else 5), sharex=True)
+    top, bottom = panels[0], panels[-1]
+    if evaluated:
+        panels[1].plot(
+            [r["phase"] for r in evaluated], [r["greedy_success"] for r in evaluated], "o-", ms=4,
+            color="tab:green",
+        )
+        panels[1].set_ylabel("greedy success\n(held-out starts)")
+        panels[1].set_ylim(-0.05, 1.05)
     for kind, marker in (("policy", "o-"), ("tree-update", "s--")):
         records = [r for r in curve if r["kind"] == kind]
         top.plot(

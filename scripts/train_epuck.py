@@ -27,26 +27,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import runkit  # noqa: E402
-from eval_epuck import evaluate, make_env  # noqa: E402
+from eval_epuck import evaluate, make_env, rates  # noqa: E402
 from plots import draw_tree, plot_learning_curve  # noqa: E402
 
 from learner import AgentConfig, SaccadeTreeAgent  # noqa: E402
+from learner.pruning import prune  # noqa: E402
 from sim.arena import arena_description  # noqa: E402
 from sim.epuck import ACTION_NAMES  # noqa: E402
 
 #: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
 EPUCK_AGENT_DEFAULTS = {
-    "radius": 10,
+    "extractor": "colour",
+    "radius": 20,
     "n_candidates": 8,
     "n_codewords": 8,
     "history_depth": 1,
-    "max_episodes": 100,
-    "max_iterations": 10,
+    "max_episodes": 200,
+    "max_iterations": 12,
     "learning_rate": 0.3,
     "discount": 0.95,
     "epsilon": 0.2,
     "mem_threshold": 20,
     "aliasing_threshold": 0.01,
+    "max_p_value": 0.001,
     "settle_tolerance": 0.05,
     "max_settle_phases": 3,
     "codebook_images": 60,
@@ -63,16 +66,26 @@ class EpuckTask:
     """Yaw change of a turn macro-step, degrees."""
     forward_distance: float = 0.08
     """Travel of a forward macro-step, metres."""
+    step_reward: float = -0.01
+    """Reward of a step that hits nothing: the cost of time (0 or negative)."""
     eval_starts: int = 50
     """Held-out start poses for the final greedy evaluation."""
     eval_seed: int = 1000
     """Seed of the first held-out start pose (training never uses these seeds)."""
+    phase_eval_starts: int = 20
+    """Start poses of the greedy evaluation after every policy phase (0: none)."""
+    phase_eval_seed: int = 2000
+    """Seed of the first of those starts (neither training nor the final evaluation uses them)."""
+    keep_best: bool = True
+    """Keep, as model.json, the policy phase's model that did best on those starts (a
+    validation set; ties go to the later phase) instead of the last one."""
 
     def make_env(self):
         return make_env(
             self.max_episode_steps,
             turn_angle=math.radians(self.turn_angle_deg),
             forward_distance=self.forward_distance,
+            step_reward=self.step_reward,
         )
 
 
@@ -104,6 +117,30 @@ def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -
     rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles), 3)]
     cv2.imwrite(str(path), np.vstack(rows))
     return path
+
+
+def save_best(agent, path: Path, success: float) -> None:
+    """The model at the end of a policy phase, with its validation success and phase index."""
+    data = {**agent.to_dict(), "validation_success": success, "kept_phase": agent.phase_index_}
+    path.write_text(json.dumps(data))
+
+
+def best_score(path: Path) -> float:
+    return float(json.loads(path.read_text())["validation_success"])
+
+
+def keep_the_better(agent, best_file: Path, env, task: EpuckTask):
+    """The final (pruned) model, or the best policy phase's model, pruned, if it did better
+    on the validation starts. Pruning never changes a greedy action (learner/pruning.py),
+    so the snapshot's validation score holds for it."""
+    final = rates(agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+    data = json.loads(best_file.read_text())
+    if data["validation_success"] <= final:
+        return agent, agent.curve_[-1]["phase"]
+    best, kept_phase = SaccadeTreeAgent.from_dict(data), data["kept_phase"]
+    prune(best.tree_, best.q_table_, best.visits_)
+    best.call_iteration_, best.curve_ = None, agent.curve_
+    return best, kept_phase
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -169,6 +206,16 @@ def main(argv=None) -> dict:
         if recorder is not None:
             recorder.flush()
 
+    best_file = run.file("best.json")  # the best policy phase's model so far, kept across --resume
+    if not args.resume:
+        best_file.unlink(missing_ok=True)
+
+    def phase_success(learning_agent) -> float:
+        success = rates(learning_agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+        if task.keep_best and (not best_file.exists() or success >= best_score(best_file)):
+            save_best(learning_agent, best_file, success)
+        return success
+
     try:
         agent.learn(
             env,
@@ -176,11 +223,16 @@ def main(argv=None) -> dict:
             progress=not args.quiet,
             resume=args.resume,
             on_iteration=save_checkpoint,
+            evaluate=phase_success if task.phase_eval_starts else None,
         )
     finally:
         if recorder is not None:
             recorder.close()
     training_seconds = elapsed_before + time.perf_counter() - started
+    training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
+    kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
+    if task.keep_best and task.phase_eval_starts and best_file.exists():
+        agent, kept_phase = keep_the_better(agent, best_file, env, task)
     agent.save(run.file("model.json"))
     agent.save(checkpoint)
     evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env)
@@ -197,6 +249,8 @@ def main(argv=None) -> dict:
         "training_seconds": training_seconds,
         "wall_seconds": training_seconds,
         "decisions": decisions,
+        "kept_phase": kept_phase,
+        "empty_word_fraction": training_empty_fraction,
         "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
         "seed": agent.config.seed,
     }

@@ -10,7 +10,7 @@ the goal have different heights and then infrared sensors return different value
   0.74 m x 0.25 m face), the floor another;
 - the obstacle, 0.1 m x 0.1 m x 0.12 m (tall), in the middle;
 - the goal, 0.2 m x 0.2 m x 0.045 m (low, lower than the robot's 0.048 m top), flush
-  in the +x/+y corner, in a yellow/black checkerboard (plain yellow gives SIFT almost
+  in the +x/+y corner, in a yellow/amber checkerboard (plain yellow gives SIFT almost
   no keypoints), with two checkered posters (visual only, 0.2 m high) on the walls
   behind it so the goal corner shows over the obstacle.
 
@@ -52,9 +52,12 @@ OBSTACLE_SIZE = (0.1, 0.1, 0.12)
 GOAL_SIZE = (0.2, 0.2, 0.045)
 """Full extents (m) of the low goal box flush in the +x/+y corner."""
 GOAL_RGBA = (0.95, 0.78, 0.05, 1.0)
-CHECKER_DARK_RGB = (0.05, 0.05, 0.05)
+CHECKER_DARK_RGB = (0.72, 0.45, 0.0)
 """The goal's checkerboard (MuJoCo's builtin ``checker`` texture) alternates
-``GOAL_RGBA`` yellow with this black: the corners give SIFT many keypoints."""
+``GOAL_RGBA`` yellow with this amber: the corners give SIFT keypoints, and any patch of
+it, averaged, is still a saturated yellow that nothing else in the room shows, so a
+colour word reads the goal as itself (yellow with black averaged to the brown of the
+cat photo; docs/epuck.md)."""
 GOAL_CHECKER_SQUARE = 0.0225
 """Side (m) of a checker square: two rows of squares up the goal's 0.045 m faces."""
 CHECKER = "checker"

@@ -43,8 +43,13 @@ IR_SENSOR_NAMES = MAIN_RING + TOP_RING
 IR_RANGE = 0.07
 """Readings are distances (m) clipped to this useful range; a ray that hits nothing
 within it reads ``IR_RANGE`` (the e-puck's IR range, NOTES.md)."""
-CONTACT_SENSORS = ("ps0", "ps1", "ps2", "ps5", "ps6", "ps7")
-"""Main-ring sensors that watch the front half, where driving forward makes contact."""
+CONTACT_SENSORS = ("ps0", "ps1", "ps6", "ps7")
+"""Main-ring sensors that end a forward move: the four that look ahead (17 and 46 deg either
+side). A hit is what lies ahead; they sense every graze of a corner before the body touches
+(tests/test_epuck_env.py), and the side sensors ps2/ps5 would end a drive that merely passes
+beside an object."""
+SIX_CONTACT_SENSORS = ("ps0", "ps1", "ps2", "ps5", "ps6", "ps7")
+"""The earlier rule with the side sensors too, kept for the measurements made with it."""
 HIT_DISTANCE = 0.04
 """A contact sensor reports a hit when it reads at most this distance (m; Webots value
 ~160; the sensors sit 4-6 mm inside the body). Single rays 17-44 deg apart see a box
@@ -82,7 +87,7 @@ class EpuckServoEnv(gymnasium.Env):
     The arena (``sim/arena.py``, paper section III.E and Fig. 8) is a 0.7 m x 0.7 m
     room whose four walls and floor carry natural photos, with a tall blue obstacle
     (0.1 m x 0.1 m x 0.12 m) in the middle and a low goal box (0.2 m x 0.2 m x
-    0.045 m, yellow/black checkerboard, with checkered posters on the two walls
+    0.045 m, yellow/amber checkerboard, with checkered posters on the two walls
     behind it) flush in the +x/+y corner. The robot is ``assets/epuck.xml`` (Webots
     E-puck PROTO dimensions) on two velocity-servoed wheels.
 
@@ -121,12 +126,13 @@ class EpuckServoEnv(gymnasium.Env):
         understand whether it hits the obstacle or the goal"), checked every
         ``CHECK_EVERY`` (2) physics steps of a ``forward`` move (8 ms, at most 1 mm
         of travel); turning in place cannot bring the round body closer. A hit is
-        sensed when a front-half sensor (``CONTACT_SENSORS`` = ps0, ps1, ps2, ps5,
-        ps6, ps7) reads at most ``HIT_DISTANCE`` (0.04 m). The nearest of them
+        sensed when a front sensor (``CONTACT_SENSORS`` = ps0, ps1, ps6, ps7) reads
+        at most ``HIT_DISTANCE`` (0.04 m). The nearest of them
         decides what was hit: if the top-ring sensor of the same direction sees
         something within ``IR_RANGE`` the object is tall, the obstacle or a wall,
         reward -1; if the top ring sees nothing there, the object is lower than the
-        robot, the goal, reward +1. Any other step: 0. See :meth:`sensed_contact`.
+        robot, the goal, reward +1. Any other step: ``step_reward`` (default 0), the
+        reward for time. See :meth:`sensed_contact`.
 
     Starting State
         Position uniform over the floor at least ``START_CLEARANCE`` (0.05 m) from
@@ -158,9 +164,10 @@ class EpuckServoEnv(gymnasium.Env):
             Odometry travel of a forward macro-step (m), in (0, 0.25]. Default 0.05.
         contact_sensors : tuple of str
             Main-ring sensors whose readings end a forward move (default
-            ``CONTACT_SENSORS``). ``("ps0", "ps1", "ps6", "ps7")`` also senses every
-            contact first (tests/test_epuck_env.py) and lets the robot pass closer
-            beside an object; docs/epuck.md, "Sensing".
+            ``CONTACT_SENSORS``, the four front ones; ``SIX_CONTACT_SENSORS`` adds the
+            side sensors ps2/ps5); docs/epuck.md, "Sensing".
+        step_reward : float
+            Reward of a step that senses no hit, in [-1, 0]: a cost of time (default 0).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -172,6 +179,7 @@ class EpuckServoEnv(gymnasium.Env):
         turn_angle: float = math.radians(30.0),
         forward_distance: float = 0.05,
         contact_sensors: tuple[str, ...] = CONTACT_SENSORS,
+        step_reward: float = 0.0,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -186,7 +194,10 @@ class EpuckServoEnv(gymnasium.Env):
             raise ValueError(
                 f"contact_sensors must be a non-empty choice of {MAIN_RING}, got {contact_sensors!r}"
             )
+        if not -1.0 <= step_reward <= 0.0:
+            raise ValueError(f"step_reward must lie in [-1, 0], got {step_reward!r}")
         self.render_mode = render_mode
+        self.step_reward = float(step_reward)
         self.turn_angle = float(turn_angle)
         self.forward_distance = float(forward_distance)
 
@@ -422,7 +433,7 @@ class EpuckServoEnv(gymnasium.Env):
         elif sensed == "tall":
             event, reward = self._nearest_tall_object(), -1.0
         else:
-            event, reward = None, 0.0
+            event, reward = None, self.step_reward
         ir = self.read_ir()
         return self._observation(ir), reward, event is not None, False, self._info(ir, event)
 

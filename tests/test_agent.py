@@ -159,3 +159,24 @@ def test_a_run_resumed_from_a_checkpoint_ends_exactly_like_an_uninterrupted_one(
     assert resumed.call_iteration_ == 2
     resumed.learn(VisualGridworldEnv(images=textured_images), resume=True)
     assert resumed.to_dict() == whole.to_dict()
+
+
+def test_evaluating_after_every_policy_phase_is_recorded_and_changes_nothing(learned, textured_images):
+    from learner.evaluation import greedy_rollout
+
+    env, agent = learned
+    seen = []
+
+    def evaluate(learning_agent):
+        rollouts = [greedy_rollout(learning_agent, env, seed=900 + i, max_steps=20) for i in range(3)]
+        seen.append(sum(r.success for r in rollouts) / 3)
+        return seen[-1]
+
+    watched = SaccadeTreeAgent(seed=3, max_episodes=60).learn(
+        VisualGridworldEnv(images=textured_images), evaluate=evaluate
+    )
+    assert watched.to_dict()["tree"] == agent.to_dict()["tree"]
+    assert watched.to_dict()["q_table"] == agent.to_dict()["q_table"]
+    policy = [r for r in watched.curve_ if r["kind"] == "policy"]
+    assert [r["greedy_success"] for r in policy] == seen and len(seen) >= 2
+    assert all(r["greedy_success"] is None for r in watched.curve_ if r["kind"] != "policy")

@@ -15,6 +15,7 @@ from sim.arena import ARENA_SIZE, GOAL_SIZE, OBSTACLE_SIZE
 from sim.epuck import (
     ACTION_NAMES,
     CHECK_EVERY,
+    CONTACT_SENSORS,
     FORWARD,
     HIT_DISTANCE,
     IR_RANGE,
@@ -227,14 +228,36 @@ def test_no_contact_goes_unsensed(env):
     assert_sensed_before_contact(env, starts)
 
 
-def test_the_four_front_sensors_alone_sense_every_graze_first():
-    """The alternative rule without the side sensors ps2/ps5 (docs/epuck.md, "Sensing"):
-    it also fires before the body touches, from 1000 corner grazes."""
-    front = EpuckServoEnv(contact_sensors=("ps0", "ps1", "ps6", "ps7"))
+def test_the_four_front_sensors_sense_every_graze_first(env):
+    """The default rule has no side sensors ps2/ps5 (docs/epuck.md, "Sensing"): it still
+    fires before the body touches, from 1000 corner grazes."""
+    assert CONTACT_SENSORS == ("ps0", "ps1", "ps6", "ps7")
+    assert_sensed_before_contact(env, grazing_starts(1000, np.random.default_rng(11)))
+
+
+def test_the_two_straight_ahead_sensors_alone_miss_grazes():
+    """ps0/ps7 alone are not enough: some corner graze touches before they fire, so the
+    1000-graze test above can fail."""
+    narrow = EpuckServoEnv(contact_sensors=("ps0", "ps7"))
     try:
-        assert_sensed_before_contact(front, grazing_starts(1000, np.random.default_rng(11)))
+        with pytest.raises(AssertionError, match="unsensed"):
+            assert_sensed_before_contact(narrow, grazing_starts(1000, np.random.default_rng(11)))
     finally:
-        front.close()
+        narrow.close()
+
+
+def test_step_reward_is_paid_on_steps_that_hit_nothing():
+    timed = EpuckServoEnv(step_reward=-0.02)
+    try:
+        timed.reset(options={"pose": (-0.2, -0.25, 0.0)})
+        assert timed.step(TURN_LEFT)[1] == -0.02
+        timed.reset(options={"pose": (-0.25, -0.3, math.pi)})  # 6 cm from the west wall
+        _, reward, terminated, _, _ = timed.step(FORWARD)
+        assert (reward, terminated) == (-1.0, True)  # a hit pays its own reward only
+    finally:
+        timed.close()
+    with pytest.raises(ValueError, match="step_reward"):
+        EpuckServoEnv(step_reward=0.5)
 
 
 def test_contact_sensors_must_be_main_ring_sensors():

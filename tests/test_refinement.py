@@ -63,3 +63,37 @@ def test_no_split_when_nothing_reduces_variance():
 def test_memory_rejects_wrong_number_of_values():
     with pytest.raises(ValueError, match="expected 2 candidate values"):
         LeafMemory((SaccadeTest(1, 1), SaccadeTest(2, 2))).add([0], 0, 0.0)
+
+
+def test_rare_values_get_no_child_of_their_own_and_go_with_the_commonest():
+    foa = SaccadeTest(5, 5)
+    # Values 0 (x4) and 1 (x4) tell the TD errors apart; value 2 is read once.
+    rows = [(0, 0, 1.0)] * 4 + [(1, 0, -1.0)] * 4 + [(2, 0, -1.0)]
+    assert set(best_split(memory_of([foa], rows), 1).value_counts) == {0, 1, 2}
+    split = best_split(memory_of([foa], rows), 1, min_child_items=2)
+    assert split.value_counts == {0: 5, 1: 4}  # value 2's item counted with a commonest value
+    # With no two values read often enough there is no split at all.
+    assert best_split(memory_of([foa], rows), 1, min_child_items=5) is None
+
+
+def test_a_split_must_pass_its_f_test_when_asked():
+    foa = SaccadeTest(5, 5)
+    rng = np.random.default_rng(0)
+    noise = [(int(v), 0, float(d)) for v, d in zip(rng.integers(0, 2, 200), rng.normal(0, 1, 200))]
+    signal = [(v, 0, float(d) + (2.0 if v else 0.0)) for v, _, d in noise]
+    # eq. 6 alone splits on noise: some reduction is always above min_gain.
+    assert best_split(memory_of([foa], noise), 1) is not None
+    assert best_split(memory_of([foa], noise), 1, max_p_value=0.001) is None
+    assert best_split(memory_of([foa], signal), 1, max_p_value=0.001) is not None
+
+
+def test_the_f_test_agrees_with_scipy_one_way_anova():
+    from scipy.stats import f_oneway
+
+    from learner.refinement import split_statistics
+
+    deltas = np.array([0.1, 0.4, 0.35, -0.2, -0.5, 0.0, 0.9, 1.1])
+    values = np.array([0, 0, 0, 1, 1, 1, 2, 2])
+    gain, p_value = split_statistics(deltas, values)
+    assert gain == pytest.approx(variance_reduction(deltas, values))
+    assert p_value == pytest.approx(f_oneway(*(deltas[values == v] for v in range(3))).pvalue)

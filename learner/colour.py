@@ -1,0 +1,145 @@
+"""Colour words: what a FOA's pixels look like, for scenes where keypoints are scarce.
+
+The paper's word (eq. 1) is the codeword of one SIFT keypoint inside the FOA. On
+the e-puck's 320x240 renders most FOAs of radius 10 hold no keypoint at all
+(docs/epuck.md: 77 % EMPTY), and the ones that do change with every small turn.
+A colour word summarises the whole FOA disc instead, and is never EMPTY:
+
+    phi(FOA) = (mean L*, mean a*, mean b*, std L*) over the disc's pixels (CIE L*a*b*),
+
+standardised per component and mapped to the nearest of ``|T|`` k-means centres
+fitted on discs sampled from the codebook images (the sample ``Q`` of section
+II.A). It stays local: ``pi r^2`` pixels a FOA, never a full-image pass. The
+mean colour tells the goal's yellow from the obstacle's blue, a wall's photo and
+the grey gravel floor; the spread of lightness tells texture from a flat face.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import cv2
+import numpy as np
+from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
+
+N_FEATURES = 4
+"""Components of ``phi``: mean L*, a*, b* and the standard deviation of L*."""
+
+
+def disc_mask(radius: int) -> np.ndarray:
+    """Boolean (2r+1) x (2r+1) mask of the pixels within ``radius`` of the centre."""
+    offsets = np.arange(-radius, radius + 1)
+    return offsets[None, :] ** 2 + offsets[:, None] ** 2 <= radius * radius
+
+
+def colour_features(image: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
+    """``phi`` of the FOA centred at ``(x, y)``; ``mask`` is :func:`disc_mask` of its radius.
+
+    The FOA must lie inside the image (``learner.foa.valid_centre_ranges``).
+    """
+    radius = mask.shape[0] // 2
+    crop = image[y - radius : y + radius + 1, x - radius : x + radius + 1]
+    if crop.ndim == 2 or crop.shape[2] == 1:
+        crop = cv2.cvtColor(np.ascontiguousarray(crop.reshape(crop.shape[:2])), cv2.COLOR_GRAY2RGB)
+    lab = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)[mask].astype(np.float32)
+    return np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
+
+
+class ColourCodebook:
+    """k-means centres of FOA colour features ``phi``: ``|T|`` colour words.
+
+    Parameters
+    ----------
+    n_codewords : int
+        ``|T|``. The value ``n_codewords`` (EMPTY for keypoint words) never occurs:
+        every disc has a colour.
+    radius : int
+        FOA radius ``r``: the codebook is fitted on discs of the size it will read.
+    samples_per_image : int
+        Disc centres drawn uniformly per codebook image.
+    seed : int
+        Seeds the disc sample and k-means.
+    """
+
+    kind = "colour"
+
+    def __init__(self, n_codewords: int = 8, radius: int = 10, samples_per_image: int = 40, seed: int = 0):
+        if int(n_codewords) != n_codewords or n_codewords < 1:
+            raise ValueError(f"n_codewords must be a whole number >= 1, got {n_codewords!r}")
+        if int(radius) != radius or radius < 1:
+            raise ValueError(f"radius must be a whole number >= 1, got {radius!r}")
+        self.n_codewords = int(n_codewords)
+        self.radius = int(radius)
+        self.samples_per_image = int(samples_per_image)
+        self.seed = int(seed)
+        self.mask = disc_mask(self.radius)
+        self.centers_: np.ndarray | None = None
+        self.scale_: np.ndarray | None = None
+
+    @property
+    def empty(self) -> int:
+        """The EMPTY value of the shared word alphabet; colour words never take it."""
+        return self.n_codewords
+
+    def features(self, image: np.ndarray, x: int, y: int) -> np.ndarray:
+        return colour_features(image, x, y, self.mask)
+
+    def fit(self, images: Iterable[np.ndarray]) -> ColourCodebook:
+        """Cluster ``phi`` of discs drawn uniformly over ``images`` into ``n_codewords`` words."""
+        rng = np.random.default_rng(self.seed)
+        r = self.radius
+        samples = []
+        for image in images:
+            height, width = image.shape[:2]
+            if width <= 2 * r or height <= 2 * r:
+                raise ValueError(f"a FOA of radius {r} cannot fit a {width}x{height} image")
+            for _ in range(self.samples_per_image):
+                x, y = int(rng.integers(r, width - r)), int(rng.integers(r, height - r))
+                samples.append(self.features(image, x, y))
+        if len(samples) < self.n_codewords:
+            raise ValueError(
+                f"the codebook images gave {len(samples)} FOA samples, fewer than "
+                f"n_codewords={self.n_codewords}; use more codebook images"
+            )
+        samples = np.asarray(samples, dtype=np.float64)
+        self.scale_ = (samples.std(axis=0) + 1e-6).astype(np.float32)
+        kmeans = KMeans(n_clusters=self.n_codewords, n_init=4, random_state=self.seed)
+        with threadpool_limits(limits=1):  # as learner.codebook: one thread, one order of sums
+            kmeans.fit(samples / self.scale_)
+        self.centers_ = kmeans.cluster_centers_.astype(np.float32)
+        return self
+
+    def predict(self, features: np.ndarray) -> np.ndarray:
+        """Nearest centre of each row of standardised ``features``."""
+        if self.centers_ is None:
+            raise RuntimeError("the colour codebook is not fitted: call fit(images) first")
+        scaled = np.asarray(features, dtype=np.float32).reshape(-1, N_FEATURES) / self.scale_
+        distances = ((scaled[:, None, :] - self.centers_[None, :, :]) ** 2).sum(axis=2)
+        return np.argmin(distances, axis=1)
+
+    def to_dict(self) -> dict:
+        if self.centers_ is None:
+            raise RuntimeError("the colour codebook is not fitted: nothing to save")
+        return {
+            "kind": self.kind,
+            "n_codewords": self.n_codewords,
+            "radius": self.radius,
+            "samples_per_image": self.samples_per_image,
+            "seed": self.seed,
+            "centers": self.centers_.tolist(),
+            "scale": self.scale_.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ColourCodebook:
+        codebook = cls(data["n_codewords"], data["radius"], data["samples_per_image"], data["seed"])
+        centers = np.asarray(data["centers"], dtype=np.float32)
+        scale = np.asarray(data["scale"], dtype=np.float32)
+        if centers.shape != (codebook.n_codewords, N_FEATURES) or scale.shape != (N_FEATURES,):
+            raise ValueError(
+                f"colour codebook centers must have shape ({codebook.n_codewords}, {N_FEATURES}) "
+                f"and scale ({N_FEATURES},), got {centers.shape} and {scale.shape}"
+            )
+        codebook.centers_, codebook.scale_ = centers, scale
+        return codebook
