@@ -43,8 +43,9 @@ TREE_DEPTH = 3
 LEARNED_SIZE = (320, 240)
 FOAS_PER_IMAGE = 20
 VIEWS = 5
-#: Targets of issue 6.
-TARGET_RATIO_320 = 30.0
+#: Targets (docs/performance.md). RLVC's decision against Saccade-Tree's at 320x240: 20x;
+#: the first target, 30x, was above what 2 FOAs of r = 10 can reach.
+TARGET_RATIO_320 = 20.0
 TARGET_SCALE_GROWTH = 0.20
 TARGET_BOUND_RATIO = 1.5
 

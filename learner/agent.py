@@ -45,13 +45,13 @@ from learner.events import (
     StepEvent,
 )
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
-from learner.history import History
+from learner.history import NULL, History
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
 from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
 from learner.refinement import best_split
-from learner.tree import SaccadeTree, Traversal
+from learner.tree import HistoryTest, SaccadeTree, Traversal
 
 MODEL_FORMAT = "saccade-tree-model"
 MODEL_VERSION = 1
@@ -339,7 +339,15 @@ class SaccadeTreeAgent:
         self.extractor_.check_image(image)
         self.tree_ = SaccadeTree()
         self.q_table_ = QTable(int(space.n))
-        self.tree_.nodes[self.tree_.root].candidates = self._draw_candidates(self.tree_.root)
+        if config.root_on_previous_action:
+            # Section III.B's history test, placed at the root before learning: every state
+            # then knows the robot's last movement (docs/algorithm.md).
+            values = {NULL: 1, **{action: 1 for action in range(int(space.n))}}
+            leaves = self.tree_.split(self.tree_.root, HistoryTest(1, "action"), values)
+        else:
+            leaves = [self.tree_.root]
+        for leaf in leaves:
+            self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
         self.call_iteration_ = None
         self.unresolved_ = set()
         self.phase_index_ = 0
@@ -435,6 +443,7 @@ class SaccadeTreeAgent:
                 self.config.min_gain,
                 self.config.min_child_items,
                 self.config.max_p_value,
+                self.config.split_by_significance,
             )
             if split is None:
                 self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)

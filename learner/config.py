@@ -58,6 +58,12 @@ class AgentConfig:
     max_p_value: float = 1.0
     """A split must pass the F-test of its variance reduction at this level (learner/refinement.py,
     as U-Tree's splits pass a statistical test). 1 (the paper): no test."""
+    root_on_previous_action: bool = False
+    """Start the tree with the history test "action one step ago" (section III.B) at the
+    root, one child per action and NULL, instead of a single leaf (the paper)."""
+    split_by_significance: bool = False
+    """Split on the candidate whose F-test is most significant (as U-Tree picks its splits)
+    instead of the one with the largest variance reduction (eq. 6, the paper)."""
     settle_tolerance: float = 0.02
     """Q has settled when, in a tree-update phase, every (leaf, action) tried has a mean
     |Delta| below this (SPEC.md 3: no aliasing is not yet a learned policy)."""

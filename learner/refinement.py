@@ -74,8 +74,13 @@ def best_split(
     min_gain: float = 1e-9,
     min_child_items: int = 1,
     max_p_value: float = 1.0,
+    by_significance: bool = False,
 ) -> Split | None:
     """``[p*, a*]`` of eq. 6 over all candidates and actions, or None when no gain exceeds ``min_gain``.
+
+    With ``by_significance`` the pair with the smallest p-value wins (ties: the larger
+    reduction), as U-Tree picks its most significant split, instead of the largest
+    reduction: a consistent difference over many items beats a large one over few.
 
     Ties go to the first candidate, then the lowest action, so the choice is
     deterministic. Candidates that read one value on every item cannot split, nor
@@ -87,21 +92,24 @@ def best_split(
     values = np.column_stack(
         [pooled_values(column, min_child_items) for column in memory.values.T]
     ).reshape(len(memory), len(memory.candidates))
-    best: tuple[float, int, int] | None = None
+    best: tuple[tuple, int, int] | None = None
+    tests = max_p_value < 1.0 or by_significance
     for action in range(n_actions):
         chosen = actions == action
         if chosen.sum() < 2:
             continue
         for candidate in range(len(memory.candidates)):
-            if max_p_value < 1.0:
+            if tests:
                 gain, p_value = split_statistics(deltas[chosen], values[chosen, candidate])
             else:
                 gain, p_value = variance_reduction(deltas[chosen], values[chosen, candidate]), 0.0
-            if gain > min_gain and p_value < max_p_value and (best is None or gain > best[0]):
-                best = (gain, candidate, action)
+            score = (-p_value, gain) if by_significance else (gain,)
+            if gain > min_gain and p_value < max_p_value and (best is None or score > best[0]):
+                best = (score, candidate, action)
     if best is None:
         return None
-    gain, candidate, action = best
+    score, candidate, action = best
+    gain = score[-1]
     observed, counts = np.unique(values[:, candidate], return_counts=True)
     return Split(
         candidate, action, gain, {int(v): int(n) for v, n in zip(observed, counts, strict=True)}

@@ -39,7 +39,7 @@ from sim.epuck import ACTION_NAMES  # noqa: E402
 EPUCK_AGENT_DEFAULTS = {
     "extractor": "colour",
     "radius": 20,
-    "n_candidates": 8,
+    "n_candidates": 16,
     "n_codewords": 8,
     "history_depth": 1,
     "max_episodes": 200,
@@ -122,7 +122,9 @@ def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -
 def save_best(agent, path: Path, success: float) -> None:
     """The model at the end of a policy phase, with its validation success and phase index."""
     data = {**agent.to_dict(), "validation_success": success, "kept_phase": agent.phase_index_}
-    path.write_text(json.dumps(data))
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(data))
+    temporary.replace(path)  # atomic: a kill mid-write leaves the previous best
 
 
 def best_score(path: Path) -> float:
@@ -225,14 +227,17 @@ def main(argv=None) -> dict:
             on_iteration=save_checkpoint,
             evaluate=phase_success if task.phase_eval_starts else None,
         )
+        training_seconds = elapsed_before + time.perf_counter() - started
+        training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
+        kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
+        if task.keep_best and task.phase_eval_starts and best_file.exists():
+            final = agent
+            agent, kept_phase = keep_the_better(agent, best_file, env, task)
+            if recorder is not None and agent is not final:  # the log ends with the kept tree
+                recorder.on_tree_change(final.clock_ns_, agent.tree_.to_dict())
     finally:
         if recorder is not None:
             recorder.close()
-    training_seconds = elapsed_before + time.perf_counter() - started
-    training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
-    kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
-    if task.keep_best and task.phase_eval_starts and best_file.exists():
-        agent, kept_phase = keep_the_better(agent, best_file, env, task)
     agent.save(run.file("model.json"))
     agent.save(checkpoint)
     evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env)

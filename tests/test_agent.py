@@ -180,3 +180,19 @@ def test_evaluating_after_every_policy_phase_is_recorded_and_changes_nothing(lea
     policy = [r for r in watched.curve_ if r["kind"] == "policy"]
     assert [r["greedy_success"] for r in policy] == seen and len(seen) >= 2
     assert all(r["greedy_success"] is None for r in watched.curve_ if r["kind"] != "policy")
+
+
+def test_the_tree_can_start_from_the_previous_action(textured_images):
+    env = VisualGridworldEnv(images=textured_images)
+    agent = SaccadeTreeAgent(
+        seed=1, max_episodes=20, max_iterations=2, root_on_previous_action=True, prune=False
+    ).learn(env)
+    root = agent.tree_.nodes[agent.tree_.root]
+    assert root.test == HistoryTest(1, "action")
+    assert sorted(root.children) == [-1, 0, 1, 2, 3]  # NULL and the four actions
+    # No leaf below is offered the root's test again; the first decision takes the NULL edge.
+    for leaf in agent.tree_.leaves():
+        assert HistoryTest(1, "action") not in agent.tree_.nodes[leaf].candidates
+    agent.begin_episode()
+    traversal, _ = agent.decide(env.reset(seed=0)[0])
+    assert traversal.nodes[1] == root.children[-1]

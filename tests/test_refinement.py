@@ -79,7 +79,7 @@ def test_rare_values_get_no_child_of_their_own_and_go_with_the_commonest():
 def test_a_split_must_pass_its_f_test_when_asked():
     foa = SaccadeTest(5, 5)
     rng = np.random.default_rng(0)
-    noise = [(int(v), 0, float(d)) for v, d in zip(rng.integers(0, 2, 200), rng.normal(0, 1, 200))]
+    noise = [(int(v), 0, float(d)) for v, d in zip(rng.integers(0, 2, 200), rng.normal(0, 1, 200), strict=True)]
     signal = [(v, 0, float(d) + (2.0 if v else 0.0)) for v, _, d in noise]
     # eq. 6 alone splits on noise: some reduction is always above min_gain.
     assert best_split(memory_of([foa], noise), 1) is not None

@@ -18,7 +18,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "scripts" / "train_epuck.py"
 TINY = [
     "--max-episodes", "3", "--max-iterations", "3", "--max-episode-steps", "15",
-    "--eval-starts", "2", "--codebook-images", "15", "--quiet", "--seed", "4",
+    "--eval-starts", "2", "--phase-eval-starts", "2", "--codebook-images", "15", "--quiet",
+    "--seed", "4",
     # split whenever any TD-error variance shows, so that no run finishes before its last iteration
     "--mem-threshold", "2", "--aliasing-threshold", "0",
 ]
@@ -44,9 +45,13 @@ def test_run_folder_holds_everything(whole_run):
         assert (whole_run / name).is_file(), name
     summary = json.loads((whole_run / "summary.json").read_text())
     for key in ("success_rate", "collision_rate", "random_success_rate", "n_states", "avg_depth",
-                "training_seconds"):
+                "training_seconds", "kept_phase", "empty_word_fraction"):
         assert key in summary
-    SaccadeTreeAgent.load(whole_run / "model.json")
+    agent = SaccadeTreeAgent.load(whole_run / "model.json")
+    policy = [r for r in agent.curve_ if r["kind"] == "policy"]
+    assert policy and all(0.0 <= r["greedy_success"] <= 1.0 for r in policy)
+    assert summary["kept_phase"] in [r["phase"] for r in policy]
+    assert summary["empty_word_fraction"] == 0.0  # the default colour words are never EMPTY
 
 
 def test_eval_script_rolls_out_on_the_training_task(whole_run, tmp_path):
@@ -76,6 +81,8 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
     half = ARENA_SIZE / 2
     assert all(abs(p.translation.x) < half and abs(p.translation.y) < half for p in poses)
     assert len({(round(p.translation.x, 4), round(p.translation.y, 4)) for p in poses}) > 1
+    phases = [m for m in run.messages("/metrics/phase") if m["phase_kind"] == "policy"]
+    assert phases and all(m["greedy_success"] is not None for m in phases)
     tree = run.messages("/learner/tree")[-1]
     assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
 
