@@ -91,6 +91,8 @@ def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
         extractor.pixels_processed,
         extractor.seconds,
         extractor.cache_hits,
+        extractor.words_read,
+        extractor.empty_words,
     )
     extractor.cache_size = 0
     extractor.reset_counters()
@@ -113,5 +115,7 @@ def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
             extractor.pixels_processed,
             extractor.seconds,
             extractor.cache_hits,
+            extractor.words_read,
+            extractor.empty_words,
         ) = saved
     return cost

@@ -25,6 +25,7 @@ import runkit  # noqa: E402  (puts the repository root on the path)
 
 from learner import SaccadeTreeAgent  # noqa: E402
 from learner.evaluation import greedy_rollout  # noqa: E402
+from sim.epuck import TURN_LEFT, TURN_RIGHT  # noqa: E402
 
 
 class RandomPolicy:
@@ -48,14 +49,44 @@ def make_env(max_episode_steps: int = 100, **env_kwargs):
     return TimeLimit(EpuckServoEnv(**env_kwargs), max_episode_steps=max_episode_steps)
 
 
+class KeepTurning:
+    """A diagnostic, not a learner: ``agent``'s greedy policy, except that a turn that would
+    undo the turn just made repeats that turn instead (docs/epuck.md: it measures how
+    much of a policy's failure is two-step turn-left/turn-right cycles)."""
+
+    def __init__(self, agent):
+        self.agent, self.last = agent, None
+
+    def begin_episode(self) -> None:
+        self.agent.begin_episode()
+        self.last = None
+
+    def act(self, observation) -> int:
+        action = self.agent.act(observation)
+        if {action, self.last} == {TURN_LEFT, TURN_RIGHT}:
+            action = self.last
+        self.last = action
+        return action
+
+
+def ends_in_turn_cycle(actions, length: int = 8) -> bool:
+    """The last ``length`` actions alternate turn-left and turn-right."""
+    tail = actions[-length:]
+    return len(tail) == length and all(
+        {a, b} == {TURN_LEFT, TURN_RIGHT} for a, b in zip(tail, tail[1:], strict=False)
+    )
+
+
 def rates(policy, env, starts: int, seed: int) -> dict:
     """Greedy rollouts of ``policy`` from ``starts`` poses seeded ``seed, seed+1, ...``."""
     rollouts = [greedy_rollout(policy, env, seed=seed + i, max_steps=10_000) for i in range(starts)]
     steps = [r.steps for r in rollouts if r.success]
+    timeouts = [r for r in rollouts if not (r.success or r.collision)]
     return {
         "success_rate": sum(r.success for r in rollouts) / starts,
         "collision_rate": sum(r.collision for r in rollouts) / starts,
-        "timeout_rate": sum(not (r.success or r.collision) for r in rollouts) / starts,
+        "timeout_rate": len(timeouts) / starts,
+        "turn_cycle_rate": sum(ends_in_turn_cycle(r.actions) for r in timeouts) / starts,
         "mean_steps_to_goal": float(np.mean(steps)) if steps else None,
         "mean_return": float(np.mean([r.episode_return for r in rollouts])),
     }
@@ -103,6 +134,12 @@ def main(argv=None) -> dict:
         "--seed", type=int, default=1000, help="seed of the first start pose (default: 1000)"
     )
     parser.add_argument("--summary", type=Path, default=None, help="write the figures as JSON here")
+    parser.add_argument(
+        "--keep-turning",
+        action="store_true",
+        help="diagnostic: a turn that would undo the previous turn repeats it instead "
+        "(measures how much of the failure is turn-left/turn-right cycles)",
+    )
     args = parser.parse_args(argv)
     if args.starts < 1:
         raise SystemExit(f"error: --starts must be >= 1, got {args.starts}")
@@ -115,9 +152,12 @@ def main(argv=None) -> dict:
         f"task: {task.turn_angle_deg} deg turns, {task.forward_distance} m forward, "
         f"at most {task.max_episode_steps} steps"
     )
-    result = evaluate(agent, args.starts, args.seed, task.make_env())
+    policy = KeepTurning(agent) if args.keep_turning else agent
+    result = evaluate(policy, args.starts, args.seed, task.make_env())
     print(
-        f"learned: success {result['success_rate']:.0%}  collision {result['collision_rate']:.0%}  "
+        f"learned{' (keep turning)' if args.keep_turning else ''}: "
+        f"success {result['success_rate']:.0%}  collision {result['collision_rate']:.0%}  "
+        f"timeouts in turn cycles {result['turn_cycle_rate']:.0%}  "
         f"steps to goal {result['mean_steps_to_goal']}\n"
         f"random:  success {result['random']['success_rate']:.0%}  collision {result['random']['collision_rate']:.0%}"
     )

@@ -2,10 +2,12 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 shared cores in about 6 minutes (338-393 s measured), then evaluates the
-greedy policy from 50 held-out start poses beside a random policy. The run folder
-holds config.json, checkpoint.json (after every iteration), model.json,
-summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
+learns on 2 cores in 6-7 minutes (370-575 s measured with a second run beside it),
+evaluating the greedy policy from 20 validation starts after every policy phase, then
+evaluates the kept model from 50 held-out start poses beside a random policy
+(docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
+(after every iteration), best.json (the best policy phase's model so far),
+model.json, summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
 
     python scripts/train_epuck.py                          # defaults
     python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
@@ -50,6 +52,7 @@ EPUCK_AGENT_DEFAULTS = {
     "mem_threshold": 20,
     "aliasing_threshold": 0.01,
     "max_p_value": 0.001,
+    "split_by_significance": True,
     "settle_tolerance": 0.05,
     "max_settle_phases": 3,
     "codebook_images": 60,

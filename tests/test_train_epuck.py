@@ -108,3 +108,22 @@ def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path)
     whole = json.loads((whole_run / "model.json").read_text())
     for key in ("tree", "q_table", "codebook"):
         assert resumed[key] == whole[key], key
+
+
+def test_keep_turning_diagnostic_repeats_a_turn_instead_of_undoing_it():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from eval_epuck import KeepTurning, ends_in_turn_cycle
+
+    class Dithering:  # a greedy policy stuck in the two-step cycle
+        def begin_episode(self):
+            self.actions = iter([0, 1, 0, 1, 2, 1, 0])
+
+        def act(self, observation):
+            return next(self.actions)
+
+    policy = KeepTurning(Dithering())
+    policy.begin_episode()
+    assert [policy.act(None) for _ in range(7)] == [0, 0, 0, 0, 2, 1, 1]
+    assert ends_in_turn_cycle([2, 0, 1, 0, 1, 0, 1, 0, 1], length=8)
+    assert not ends_in_turn_cycle([0, 1, 0, 1, 2, 1, 0, 1, 0], length=8)
+    assert not ends_in_turn_cycle([0, 1], length=8)
