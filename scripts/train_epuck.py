@@ -53,6 +53,7 @@ EPUCK_AGENT_DEFAULTS = {
     "aliasing_threshold": 0.01,
     "max_p_value": 0.001,
     "split_by_significance": True,
+    "root_on_previous_action": True,
     "settle_tolerance": 0.05,
     "max_settle_phases": 3,
     "codebook_images": 60,
