@@ -112,7 +112,7 @@ def plot_learning_curve(
             [r["phase"] for r in evaluated], [r["greedy_success"] for r in evaluated], "o-", ms=4,
             color="tab:green",
         )
-        panels[1].set_ylabel("greedy success\n(held-out starts)")
+        panels[1].set_ylabel("greedy success\n(validation starts)")
         panels[1].set_ylim(-0.05, 1.05)
     for kind, marker in (("policy", "o-"), ("tree-update", "s--")):
         records = [r for r in curve if r["kind"] == kind]
