@@ -250,6 +250,8 @@ class SaccadeTreeAgent:
     def save(self, path) -> Path:
         """Write the whole model (codebook, tree, Q-table, learning state) as JSON, atomically."""
         path = Path(path)
+        if path.is_dir():
+            raise ValueError(f"{path} is a folder; give the model a file name, e.g. {path / 'model.json'}")
         path.parent.mkdir(parents=True, exist_ok=True)
         temporary = path.with_name(path.name + ".tmp")
         temporary.write_text(json.dumps(self.to_dict()))
@@ -264,6 +266,8 @@ class SaccadeTreeAgent:
             raise FileNotFoundError(f"no model file at {path}; train one first or check the path")
         try:
             data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise ValueError(f"it holds a JSON {type(data).__name__}, not a model object")
             if data.get("format") != MODEL_FORMAT:
                 raise ValueError(f"format is {data.get('format')!r}, not {MODEL_FORMAT!r}")
             return cls.from_dict(data)
@@ -390,6 +394,7 @@ class SaccadeTreeAgent:
 
     def _percept(self, observation, history: History | None = None) -> Percept:
         image = self._image(observation)
+        self.extractor_.check_image(image)  # uint8 H x W (x 3), else a ValueError naming it
         if image.shape != self.image_shape_:
             raise ValueError(
                 f"observation image has shape {image.shape}, the model was learned on {self.image_shape_}"

@@ -196,3 +196,40 @@ def test_the_tree_can_start_from_the_previous_action(textured_images):
     agent.begin_episode()
     traversal, _ = agent.decide(env.reset(seed=0)[0])
     assert traversal.nodes[1] == root.children[-1]
+
+
+@pytest.mark.parametrize(
+    "image",
+    [
+        np.zeros((64, 64, 3), np.float32),
+        np.zeros((64, 64, 3), np.int64),
+        np.zeros((64, 64, 3), bool),
+        np.full((64, 64, 3), np.nan),
+        [[0] * 64] * 64,
+        None,
+        "image.png",
+    ],
+    ids=["float", "int64", "bool", "nan", "list", "none", "str"],
+)
+def test_acting_on_what_is_not_a_uint8_image_names_the_problem(learned, image):
+    _, agent = learned
+    agent.begin_episode()
+    with pytest.raises(ValueError, match="images must be uint8"):
+        agent.act(image)
+
+
+@pytest.mark.parametrize("text", ["[1, 2]", "null", "3"])
+def test_json_that_is_not_a_model_object_is_refused(tmp_path, text):
+    path = tmp_path / "model.json"
+    path.write_text(text)
+    with pytest.raises(ValueError, match="not a model object"):
+        SaccadeTreeAgent.load(path)
+
+
+def test_saving_onto_a_folder_is_refused_and_leaves_nothing(learned, tmp_path):
+    _, agent = learned
+    folder = tmp_path / "runs"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="is a folder"):
+        agent.save(folder)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
