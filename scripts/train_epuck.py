@@ -33,8 +33,9 @@ from eval_epuck import evaluate, make_env, rates  # noqa: E402
 from plots import draw_tree, plot_learning_curve  # noqa: E402
 
 from learner import AgentConfig, SaccadeTreeAgent  # noqa: E402
+from learner.foa import valid_centre_ranges  # noqa: E402
 from learner.pruning import prune  # noqa: E402
-from sim.arena import arena_description  # noqa: E402
+from sim.arena import CAMERA_HEIGHT, CAMERA_WIDTH, arena_description  # noqa: E402
 from sim.epuck import ACTION_NAMES  # noqa: E402
 
 #: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
@@ -83,6 +84,18 @@ class EpuckTask:
     keep_best: bool = True
     """Keep, as model.json, the policy phase's model that did best on those starts (a
     validation set; ties go to the later phase) instead of the last one."""
+
+    def __post_init__(self):
+        for name, low in (("max_episode_steps", 1), ("eval_starts", 1), ("phase_eval_starts", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < low:
+                raise ValueError(f"{name} must be a whole number >= {low}, got {value!r}")
+        if not 0 < self.turn_angle_deg <= 180:
+            raise ValueError(f"turn_angle_deg must lie in (0, 180], got {self.turn_angle_deg!r}")
+        if not 0 < self.forward_distance <= 0.25:
+            raise ValueError(f"forward_distance must lie in (0, 0.25] m, got {self.forward_distance!r}")
+        if not -1 <= self.step_reward <= 0:
+            raise ValueError(f"step_reward must lie in [-1, 0], got {self.step_reward!r}")
 
     def make_env(self):
         return make_env(
@@ -171,6 +184,7 @@ def main(argv=None) -> dict:
     try:
         task = runkit.dataclass_from_args(EpuckTask, args)
         config = runkit.agent_config(args)
+        valid_centre_ranges(CAMERA_WIDTH, CAMERA_HEIGHT, config.radius)  # before any work
     except ValueError as error:
         raise SystemExit(f"error: {error}") from error
     run = runkit.RunFolder(args.out, "epuck")

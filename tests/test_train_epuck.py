@@ -127,3 +127,22 @@ def test_keep_turning_diagnostic_repeats_a_turn_instead_of_undoing_it():
     assert ends_in_turn_cycle([2, 0, 1, 0, 1, 0, 1, 0, 1], length=8)
     assert not ends_in_turn_cycle([0, 1, 0, 1, 2, 1, 0, 1, 0], length=8)
     assert not ends_in_turn_cycle([0, 1], length=8)
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--eval-starts", "0"], "eval_starts"),
+        (["--radius", "500"], "radius 500 cannot fit"),
+        (["--turn-angle-deg", "-30"], "turn_angle_deg"),
+        (["--step-reward", "0.5"], "step_reward"),
+    ],
+)
+def test_bad_task_settings_fail_before_any_work(tmp_path, flags, message):
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), *flags, "--out", str(out), "--quiet"],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )
+    assert done.returncode != 0 and message in done.stderr
+    assert "Traceback" not in done.stderr and not out.exists()
