@@ -2,7 +2,7 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores in 6-7 minutes (370-575 s measured with a second run beside it),
+learns on 2 cores in 10-15 minutes (857 s measured with two other runs beside it),
 evaluating the greedy policy from 20 validation starts after every policy phase, then
 evaluates the kept model from 50 held-out start poses beside a random policy
 (docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
@@ -46,7 +46,7 @@ EPUCK_AGENT_DEFAULTS = {
     "n_codewords": 8,
     "history_depth": 1,
     "max_episodes": 200,
-    "max_iterations": 12,
+    "max_iterations": 20,
     "learning_rate": 0.3,
     "discount": 0.95,
     "epsilon": 0.2,
