@@ -2,7 +2,7 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores in 10-15 minutes (857 s measured with two other runs beside it),
+learns on 2 cores in 10-16 minutes (857-935 s measured with other runs beside it),
 evaluating the greedy policy from 20 validation starts after every policy phase, then
 evaluates the kept model from 50 held-out start poses beside a random policy
 (docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
