@@ -23,22 +23,26 @@ from learner.memory import LeafMemory
 
 def variance_reduction(deltas: np.ndarray, values: np.ndarray) -> float:
     """eq. 6 for one action and one candidate: ``sigma^2(L_a) - sum_c w_c sigma^2(L_{a,p,c})``."""
-    return split_statistics(deltas, values)[0]
+    return _reduction(deltas, values)[0]
 
 
-def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, float]:
-    """eq. 6's reduction and the p-value of its F-test (1 where the test is undefined)."""
+def _reduction(deltas, values) -> tuple[float, float, int, int]:
+    """eq. 6's reduction, the weighted within-group variance, the groups ``k`` and items ``N``."""
     deltas = np.asarray(deltas, dtype=np.float64)
     values = np.asarray(values)
     if deltas.size < 2:
-        return 0.0, 1.0
+        return 0.0, 0.0, 1, int(deltas.size)
     within = 0.0
     groups = np.unique(values)
     for value in groups:
         group = deltas[values == value]
         within += group.size / deltas.size * group.var()
-    gain = float(deltas.var() - within)
-    k, n = groups.size, deltas.size
+    return float(deltas.var() - within), within, int(groups.size), int(deltas.size)
+
+
+def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """eq. 6's reduction and the p-value of its F-test (1 where the test is undefined)."""
+    gain, within, k, n = _reduction(deltas, values)
     if k < 2 or n <= k:
         return gain, 1.0
     if within <= 0.0:
