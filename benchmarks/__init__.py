@@ -1,6 +1,6 @@
 """Speed and memory benchmarks of saccade-tree (paper section IV; docs/performance.md).
 
-Run them all with ``python -m benchmarks`` (or ``python benchmarks/run.py``);
+Run them all with ``python -m benchmarks`` (or ``python -m benchmarks.run``);
 ``--quick`` is a smoke run. Every comparison is timed side by side in one
 process: the timed batches take turns round after round, so a change in the
 machine's load touches both sides of a ratio alike, and each side is

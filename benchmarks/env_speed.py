@@ -13,8 +13,8 @@ busy machine slows all of them alike):
 and reports the median rate of each, and env step / bare render (target >= 60 %).
 Random actions, seeded; an episode that ends is reset (resets are not timed)::
 
-    python benchmarks/env_speed.py                   # table
-    python benchmarks/env_speed.py --json speed.json # also write the numbers
+    python -m benchmarks.env_speed                   # table
+    python -m benchmarks.env_speed --json speed.json # also write the numbers
 """
 
 from __future__ import annotations

@@ -26,9 +26,7 @@ import argparse
 import cProfile
 import io
 import pstats
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -53,20 +51,15 @@ def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
 
 
 def make_epuck_env():
-    """The e-puck servoing env with the step limit of scripts/train_epuck.py."""
-    from gymnasium.wrappers import TimeLimit
+    """The e-puck servoing env of the main job's task (``experiments.epuck.EpuckTask``)."""
+    from experiments.epuck import EpuckTask
 
-    from sim.epuck import RECOMMENDED_MAX_EPISODE_STEPS, EpuckServoEnv
-
-    return TimeLimit(EpuckServoEnv(), max_episode_steps=RECOMMENDED_MAX_EPISODE_STEPS)
+    return EpuckTask().make_env()
 
 
 def epuck_agent_settings() -> dict:
-    """``EPUCK_AGENT_DEFAULTS`` of scripts/train_epuck.py (the e-puck's agent settings)."""
-    scripts = str(Path(__file__).resolve().parent.parent / "scripts")
-    if scripts not in sys.path:
-        sys.path.insert(0, scripts)
-    from train_epuck import EPUCK_AGENT_DEFAULTS
+    """The e-puck's agent settings (``experiments.epuck.EPUCK_AGENT_DEFAULTS``)."""
+    from experiments.epuck import EPUCK_AGENT_DEFAULTS
 
     return dict(EPUCK_AGENT_DEFAULTS)
 
@@ -103,12 +96,10 @@ def timed_learning(agent, env) -> dict:
 
 
 def paper_gridworld():
-    """The paper's 4x4 gridworld (Fig. 1) with the step limit of scripts/train_gridworld.py."""
-    from gymnasium.wrappers import TimeLimit
+    """The paper's 4x4 gridworld (Fig. 1) of the gridworld experiment's task."""
+    from experiments.train_gridworld import GridworldTask
 
-    from sim.gridworld import VisualGridworldEnv
-
-    return TimeLimit(VisualGridworldEnv(), max_episode_steps=100)
+    return GridworldTask().make_env()
 
 
 def recognition_agent(**settings):

@@ -22,20 +22,16 @@ Scenarios, all with 320 x 240 images (the e-puck camera's size, SPEC.md 4):
   ``scripts/train_epuck.py`` and its arena on ``/arena`` (skipped when the
   e-puck environment cannot be built here).
 
-    python benchmarks/recording_overhead.py              # about 5-10 minutes on 2 cores
-    python benchmarks/recording_overhead.py --quick      # smoke run
+    python -m benchmarks.recording_overhead              # about 5-10 minutes on 2 cores
+    python -m benchmarks.recording_overhead --quick      # smoke run
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 from pathlib import Path
-
-if __package__ in (None, ""):  # run as a script: make the repository root importable
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import cv2
 import numpy as np

@@ -2,7 +2,7 @@
 
     python -m benchmarks                      # everything (several minutes on 2 cores)
     python -m benchmarks --quick              # smoke run
-    python benchmarks/run.py --sections perception foa-bound --json runs/perception.json
+    python -m benchmarks --sections perception foa-bound --json runs/perception.json
 
 Sections: ``perception`` and ``foa-bound`` (:mod:`benchmarks.perception`),
 ``foa-margin`` (:mod:`benchmarks.foa_margin`), ``throughput`` (:mod:`benchmarks.learning`), ``memory``
@@ -19,13 +19,9 @@ import json
 import math
 import os
 import platform
-import sys
 import time
 import traceback
 from pathlib import Path
-
-if __package__ in (None, ""):  # run as a script: make the repository root importable
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 SECTIONS = ("perception", "foa-bound", "foa-margin", "throughput", "memory")
 DEFAULT_JSON = Path("runs") / "benchmarks.json"

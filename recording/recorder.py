@@ -71,6 +71,7 @@ from foxglove.messages import (
 )
 
 from learner.events import Callback, EpisodeEvent, PhaseEvent, StepEvent
+from learner.jsonable import to_jsonable
 from recording.channels import (
     ARENA_TOPIC,
     CAMERA_FRAME,
@@ -351,7 +352,7 @@ class McapRecorder(Callback):
         action_name = event.action_name
         if not action_name and self.action_names is not None:
             action_name = self.action_names[int(event.action)]
-        # Cast field by field: this runs at every step, the generic _json_safe is slower.
+        # Cast field by field: this runs at every step, the generic to_jsonable is slower.
         step = {
             "episode": int(event.episode),
             "step": int(event.step),
@@ -366,7 +367,7 @@ class McapRecorder(Callback):
             "truncated": bool(event.truncated),
         }
         if "cell" in event.info:
-            step["cell"] = _json_safe(event.info["cell"])
+            step["cell"] = to_jsonable(event.info["cell"])
         self._log_json(STEP_TOPIC, step, time_ns)
 
     def on_episode_end(self, event: EpisodeEvent) -> None:
@@ -374,7 +375,7 @@ class McapRecorder(Callback):
         self._check_open()
         self._log_json(
             EPISODE_TOPIC,
-            _json_safe(
+            to_jsonable(
                 {
                     "episode": event.episode,
                     "phase": event.phase,
@@ -395,14 +396,14 @@ class McapRecorder(Callback):
             raise TypeError(
                 f"tree must be the dict of SaccadeTree.to_dict(), got {type(tree).__name__}"
             )
-        self._log_json(TREE_TOPIC, _json_safe(tree), int(time_ns))
+        self._log_json(TREE_TOPIC, to_jsonable(tree), int(time_ns))
 
     def on_phase_end(self, event: PhaseEvent) -> None:
         """Log the phase's measures (SPEC.md 5), then flush."""
         self._check_open()
         self._log_json(
             PHASE_TOPIC,
-            _json_safe(
+            to_jsonable(
                 {
                     "phase": event.phase,
                     "phase_kind": event.phase_kind,
@@ -422,7 +423,7 @@ class McapRecorder(Callback):
     # ------------------------------------------------------------ messages
 
     def _log_json(self, topic: str, message: dict, time_ns: int) -> None:
-        """Log a message already made of plain JSON values (see :func:`_json_safe`)."""
+        """Log a message already made of plain JSON values (see :func:`to_jsonable`)."""
         data = json.dumps(message, allow_nan=False, separators=(",", ":"))
         self._json[topic].log(data.encode("utf-8"), log_time=time_ns)
 
@@ -609,28 +610,9 @@ def _metadata_value(value: Any) -> str:
     """MCAP metadata holds strings: strings as they are, anything else as JSON."""
     if isinstance(value, str):
         return value
-    return json.dumps(_json_safe(value), allow_nan=False)
+    return json.dumps(to_jsonable(value), allow_nan=False)
 
 
 def _finite(value: Any) -> float | None:
     value = float(value)
     return value if math.isfinite(value) else None
-
-
-def _json_safe(value: Any) -> Any:
-    """Plain JSON values: numpy cast to Python, tuples and arrays to lists, NaN/inf to None."""
-    if isinstance(value, Mapping):
-        return {str(key): _json_safe(item) for key, item in value.items()}
-    if isinstance(value, str | bool | None):
-        return value
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, int):
-        return value
-    if isinstance(value, np.ndarray | list | tuple):
-        return [_json_safe(item) for item in value]
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"cannot log a {type(value).__name__} as JSON: {value!r}")

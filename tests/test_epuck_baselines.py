@@ -1,15 +1,11 @@
 """scripts/epuck_baselines.py: the pose binning, the state wrapper, and a tiny run of both baselines."""
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
-
-import epuck_baselines  # noqa: E402
+from experiments import epuck_baselines
 
 
 def test_pose_cells_bin_position_and_heading():

@@ -1,15 +1,10 @@
 """scripts/train_coil.py: recognition of generated objects end to end, run folder and summary."""
 
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
-
-import train_coil  # noqa: E402
-
+from experiments import train_coil
 from learner import AgentConfig  # noqa: E402
 
 
@@ -47,5 +42,5 @@ def test_two_views_per_object_are_scored_and_counted():
 
 
 def test_unknown_method_is_refused():
-    with pytest.raises(SystemExit, match="method must be one of"):
+    with pytest.raises(SystemExit, match="unknown method .lookup-table.; known methods"):
         train_coil.main(["--method", "lookup-table", "--n-objects", "2", "--quiet", "--no-log"])

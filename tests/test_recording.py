@@ -401,9 +401,8 @@ def test_a_file_cut_anywhere_reads_back_a_prefix(recorded, tmp_path):
 
 
 CHILD = """
-import sys
-sys.path[:0] = [{root!r}, {tests!r}]
 import dataclasses
+import sys
 import time
 from learner.events import CallbackList, POLICY
 from recording import McapRecorder
@@ -424,9 +423,9 @@ time.sleep(60)
 
 def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path):
     path = tmp_path / "killed.mcap"
-    source = CHILD.format(root=str(ROOT), tests=str(ROOT / "tests"))
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "tests")}  # the child imports TinyRun from here
     child = subprocess.Popen(
-        [sys.executable, "-c", source, str(path)], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, text=True, env=env
     )
     flushed = []
     try:

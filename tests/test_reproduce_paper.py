@@ -8,10 +8,9 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
-sys.path.insert(0, str(SCRIPTS))
+from experiments import reproduce_paper
 
-import reproduce_paper  # noqa: E402
+SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 PLOTS = ("fig2", "fig3", "fig3_grid", "fig4", "fig5", "fig5_tree_seed0", "fig7a", "fig7b")
 PLOTS += ("fig6_before_seed0", "fig6_after_seed0")

@@ -111,8 +111,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path)
 
 
 def test_keep_turning_diagnostic_repeats_a_turn_instead_of_undoing_it():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    from eval_epuck import KeepTurning, ends_in_turn_cycle
+    from experiments.epuck import KeepTurning, ends_in_turn_cycle
 
     class Dithering:  # a greedy policy stuck in the two-step cycle
         def begin_episode(self):

@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from learner.history import NULL  # noqa: E402
-from learner.tree import HistoryTest, PresenceTest, SaccadeTest  # noqa: E402
+from learner.history import NULL
+from learner.tree import HistoryTest, PresenceTest, SaccadeTest
 
 
 def _test_label(test) -> str:

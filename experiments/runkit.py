@@ -11,13 +11,11 @@ import dataclasses
 import inspect
 import json
 import signal
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from learner import AgentConfig  # noqa: E402
+from learner import AgentConfig
+from learner.jsonable import to_jsonable
 
 
 def field_docs(cls) -> dict[str, str]:
@@ -108,19 +106,9 @@ class RunFolder:
     def write_json(self, name: str, data) -> Path:
         path = self.file(name)
         temporary = path.with_name(path.name + ".tmp")
-        temporary.write_text(json.dumps(data, indent=2, default=_json_default))
+        temporary.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False))
         temporary.replace(path)
         return path
-
-
-def _json_default(value):
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if dataclasses.is_dataclass(value):
-        return dataclasses.asdict(value)
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
 def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=None, resume=False):
@@ -158,7 +146,7 @@ def write_summary(args, run: RunFolder, summary: dict) -> None:
 def write_summary_file(path, summary) -> None:
     """Write ``summary`` as JSON to the ``--summary`` path, creating its folder."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(summary, indent=2, default=_json_default))
+    Path(path).write_text(json.dumps(to_jsonable(summary), indent=2, allow_nan=False))
 
 
 def agent_config(args) -> AgentConfig:
@@ -186,7 +174,7 @@ def train_and_record(task, config, learn, evaluate, leaf_labels, action_names, r
             recorder.close()
     summary = {**evaluate(agent, env), "wall_seconds": wall, "image_source": task.image_source}
     if run is not None:
-        from plots import draw_tree, plot_learning_curve
+        from experiments.plots import draw_tree, plot_learning_curve
 
         agent.save(run.file("model.json"))
         draw_tree(agent, run.file("tree.png"), leaf_labels(agent, env))

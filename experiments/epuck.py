@@ -1,0 +1,172 @@
+"""The e-puck servoing task shared by training, evaluation, baselines and pictures.
+
+The agent's e-puck defaults, the task (episode length, turn, forward step, cost of
+time, held-out and validation starts; docs/epuck.md explains each value), the env
+factory, and greedy evaluation from seeded starts beside a random policy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from learner.evaluation import greedy_rollout
+from sim.epuck import TURN_LEFT, TURN_RIGHT
+
+#: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
+EPUCK_AGENT_DEFAULTS = {
+    "extractor": "colour",
+    "radius": 20,
+    "n_candidates": 16,
+    "n_codewords": 8,
+    "history_depth": 1,
+    "max_episodes": 200,
+    "max_iterations": 20,
+    "learning_rate": 0.3,
+    "discount": 0.95,
+    "epsilon": 0.2,
+    "mem_threshold": 20,
+    "aliasing_threshold": 0.01,
+    "max_p_value": 0.001,
+    "split_by_significance": True,
+    "root_on_previous_action": True,
+    "settle_tolerance": 0.05,
+    "max_settle_phases": 3,
+    "codebook_images": 60,
+}
+
+
+@dataclass(frozen=True)
+class EpuckTask:
+    """The servoing task (sim/epuck.py)."""
+
+    max_episode_steps: int = 40
+    """Decisions per episode before it is cut off."""
+    turn_angle_deg: float = 30.0
+    """Yaw change of a turn macro-step, degrees."""
+    forward_distance: float = 0.08
+    """Travel of a forward macro-step, metres."""
+    step_reward: float = -0.01
+    """Reward of a step that hits nothing: the cost of time (0 or negative)."""
+    eval_starts: int = 50
+    """Held-out start poses for the final greedy evaluation."""
+    eval_seed: int = 1000
+    """Seed of the first held-out start pose (training never uses these seeds)."""
+    phase_eval_starts: int = 20
+    """Start poses of the greedy evaluation after every policy phase (0: none)."""
+    phase_eval_seed: int = 2000
+    """Seed of the first of those starts (neither training nor the final evaluation uses them)."""
+    keep_best: bool = True
+    """Keep, as model.json, the policy phase's model that did best on those starts (a
+    validation set; ties go to the later phase) instead of the last one."""
+
+    def __post_init__(self):
+        for name, low in (("max_episode_steps", 1), ("eval_starts", 1), ("phase_eval_starts", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < low:
+                raise ValueError(f"{name} must be a whole number >= {low}, got {value!r}")
+        if not 0 < self.turn_angle_deg <= 180:
+            raise ValueError(f"turn_angle_deg must lie in (0, 180], got {self.turn_angle_deg!r}")
+        if not 0 < self.forward_distance <= 0.25:
+            raise ValueError(f"forward_distance must lie in (0, 0.25] m, got {self.forward_distance!r}")
+        if not -1 <= self.step_reward <= 0:
+            raise ValueError(f"step_reward must lie in [-1, 0], got {self.step_reward!r}")
+
+    def make_env(self):
+        """The servoing env with this task's turn, forward step, cost of time and step limit."""
+        from gymnasium.wrappers import TimeLimit
+
+        from sim.epuck import EpuckServoEnv
+
+        env = EpuckServoEnv(
+            turn_angle=math.radians(self.turn_angle_deg),
+            forward_distance=self.forward_distance,
+            step_reward=self.step_reward,
+        )
+        return TimeLimit(env, max_episode_steps=self.max_episode_steps)
+
+
+class RandomPolicy:
+    """Uniformly random actions: the baseline beside the learned policy."""
+
+    def __init__(self, n_actions: int, seed: int):
+        self.n_actions, self.rng = n_actions, np.random.default_rng(seed)
+
+    def begin_episode(self):
+        pass
+
+    def act(self, observation) -> int:
+        return int(self.rng.integers(self.n_actions))
+
+
+class KeepTurning:
+    """A diagnostic, not a learner: ``agent``'s greedy policy, except that a turn that would
+    undo the turn just made repeats that turn instead (docs/epuck.md: it measures how
+    much of a policy's failure is two-step turn-left/turn-right cycles)."""
+
+    def __init__(self, agent):
+        self.agent, self.last = agent, None
+
+    def begin_episode(self) -> None:
+        self.agent.begin_episode()
+        self.last = None
+
+    def act(self, observation) -> int:
+        action = self.agent.act(observation)
+        if {action, self.last} == {TURN_LEFT, TURN_RIGHT}:
+            action = self.last
+        self.last = action
+        return action
+
+
+def ends_in_turn_cycle(actions, length: int = 8) -> bool:
+    """The last ``length`` actions alternate turn-left and turn-right."""
+    tail = actions[-length:]
+    return len(tail) == length and all(
+        {a, b} == {TURN_LEFT, TURN_RIGHT} for a, b in zip(tail, tail[1:], strict=False)
+    )
+
+
+def rates(policy, env, starts: int, seed: int) -> dict:
+    """Greedy rollouts of ``policy`` from ``starts`` poses seeded ``seed, seed+1, ...``."""
+    rollouts = [greedy_rollout(policy, env, seed=seed + i, max_steps=10_000) for i in range(starts)]
+    steps = [r.steps for r in rollouts if r.success]
+    timeouts = [r for r in rollouts if not (r.success or r.collision)]
+    return {
+        "success_rate": sum(r.success for r in rollouts) / starts,
+        "collision_rate": sum(r.collision for r in rollouts) / starts,
+        "timeout_rate": len(timeouts) / starts,
+        "turn_cycle_rate": sum(ends_in_turn_cycle(r.actions) for r in timeouts) / starts,
+        "mean_steps_to_goal": float(np.mean(steps)) if steps else None,
+        "mean_return": float(np.mean([r.episode_return for r in rollouts])),
+    }
+
+
+def evaluate(agent, starts: int, seed: int, env=None) -> dict:
+    env = env or EpuckTask().make_env()
+    learned = rates(agent, env, starts, seed)
+    random = rates(RandomPolicy(env.action_space.n, seed), env, starts, seed)
+    return {**learned, "starts": starts, "seed": seed, "random": random}
+
+
+def training_task(model: Path):
+    """The task the model was trained on: ``config.json`` of its run folder, else the defaults.
+
+    Rollouts must use the training's turn angle, forward step and episode length;
+    train_epuck.py writes them under ``"task"`` in the run folder's ``config.json``.
+    """
+    config = model.parent / "config.json"
+    if not config.exists():
+        return EpuckTask()
+    try:
+        settings = json.loads(config.read_text())["task"]
+        return EpuckTask(**settings)
+    except (ValueError, KeyError, TypeError) as error:
+        raise SystemExit(
+            f"error: {config} does not hold train_epuck.py's task settings ({error}); "
+            "move the model out of that folder to evaluate it on the default task"
+        ) from error

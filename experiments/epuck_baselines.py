@@ -1,0 +1,215 @@
+#!/usr/bin/env python
+"""Tabular Q-learning on the e-puck task: what the task needs against what foveal words give.
+
+Two baselines beside Saccade-Tree (``train_epuck.py``), on the same task settings
+(``EpuckTask``), learning rate, discount and exploration, and evaluated like it:
+greedy rollouts from the held-out start poses, beside a random policy.
+
+- ``pose``: the paper's "traditional RL" (as in Fig. 4) on the e-puck: the state
+  is the true pose, binned into cells of ``--cell`` metres and ``--headings``
+  heading sectors. It tells whether the task can be learned in this many episodes
+  once the agent knows where it is.
+- ``words``: the state is the tuple of words at a fixed row of FOAs across the
+  image (``--foas``), read as the default Saccade-Tree agent reads them (word kind,
+  radius, codebook). It tells how much the words at a few FOAs say about where to go.
+
+    python scripts/epuck_baselines.py                       # both, 1000 episodes each
+    python scripts/epuck_baselines.py --states pose --episodes 200 --starts 5   # quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import gymnasium
+
+from experiments import runkit
+from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
+from learner import AgentConfig
+from learner.foa import FoaExtractor, make_codebook
+from learner.tabular import TabularQAgent
+from sim.arena import ARENA_SIZE
+
+STATES = ("pose", "words")
+
+
+class TabularState(gymnasium.Wrapper):
+    """Puts ``state_of(observation, info)`` into ``info["state"]`` after every reset and step."""
+
+    def __init__(self, env, state_of):
+        super().__init__(env)
+        self.state_of = state_of
+        self.last_info: dict = {}
+
+    def reset(self, **kwargs):
+        observation, info = self.env.reset(**kwargs)
+        return observation, self._with_state(observation, info)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return observation, reward, terminated, truncated, self._with_state(observation, info)
+
+    def _with_state(self, observation, info: dict) -> dict:
+        self.last_info = {**info, "state": self.state_of(observation, info)}
+        return self.last_info
+
+
+class GreedyOnState:
+    """A learned :class:`TabularQAgent` acting on the state its wrapper last reported."""
+
+    def __init__(self, agent: TabularQAgent, wrapper: TabularState):
+        self.agent, self.wrapper = agent, wrapper
+
+    def begin_episode(self) -> None:
+        pass
+
+    def act(self, observation) -> int:
+        return self.agent.act(self.wrapper.last_info)
+
+
+def pose_cells(cell: float, headings: int):
+    """State function: the pose binned into ``cell``-metre squares and ``headings`` sectors."""
+    per_side = math.ceil(ARENA_SIZE / cell)
+
+    def state_of(observation, info):
+        x, y, yaw = (float(v) for v in info["pose"])
+        column = min(per_side - 1, max(0, int((x + ARENA_SIZE / 2) / cell)))
+        row = min(per_side - 1, max(0, int((y + ARENA_SIZE / 2) / cell)))
+        sector = round(yaw / (2 * math.pi / headings)) % headings
+        return (column, row, sector)
+
+    return state_of
+
+
+def fixed_foa_words(env, foas, seed: int):
+    """State function: the words at ``foas``, read and with a codebook fitted as the default
+    Saccade-Tree agent's are (``EPUCK_AGENT_DEFAULTS``: word kind, radius, codebook size)."""
+    config = AgentConfig(**{**EPUCK_AGENT_DEFAULTS, "seed": seed})
+    images = [env.reset(seed=seed + i)[0]["image"] for i in range(config.codebook_images)]
+    codebook = make_codebook(config).fit(images)
+    extractor = FoaExtractor(codebook, config.radius, config.extractor, cache_size=0)
+
+    def state_of(observation, info):
+        words = tuple(extractor.word(observation["image"], x, y) for x, y in foas)
+        state_of.read += len(words)
+        state_of.empty += words.count(codebook.empty)
+        return words
+
+    state_of.read = state_of.empty = 0  # how often a FOA held no keypoint (EMPTY)
+    return state_of
+
+
+def run(kind: str, task: EpuckTask, args) -> dict:
+    env = task.make_env()
+    if kind == "pose":
+        state_of = pose_cells(args.cell, args.headings)
+    else:
+        state_of = fixed_foa_words(env, args.foas, args.seed)
+    wrapped = TabularState(env, state_of)
+    agent = TabularQAgent(
+        learning_rate=EPUCK_AGENT_DEFAULTS["learning_rate"],
+        discount=EPUCK_AGENT_DEFAULTS["discount"],
+        epsilon=EPUCK_AGENT_DEFAULTS["epsilon"],
+        n_episodes=args.episodes,
+        seed=args.seed,
+        state_key="state",
+    )
+    started = time.perf_counter()
+    agent.learn(wrapped)
+    seconds = time.perf_counter() - started
+    learned = rates(GreedyOnState(agent, wrapped), wrapped, task.eval_starts, task.eval_seed)
+    tenth = max(1, args.episodes // 10)
+    return {
+        "states": kind,
+        "n_states": agent.summary()["n_states"],
+        "episodes": args.episodes,
+        "training_goal_rate_first_tenth": sum(r > 0 for r in agent.curve_[:tenth]) / tenth,
+        "training_goal_rate_last_tenth": sum(r > 0 for r in agent.curve_[-tenth:]) / tenth,
+        "training_seconds": seconds,
+        **learned,
+        **({"empty_word_fraction": state_of.empty / state_of.read} if kind == "words" else {}),
+    }
+
+
+def parse_foas(text: str) -> tuple[tuple[int, int], ...]:
+    try:
+        numbers = [int(part) for part in text.split(",")]
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"expected x,y,x,y,... pixels, got {text!r}") from error
+    if not numbers or len(numbers) % 2:
+        raise argparse.ArgumentTypeError(f"expected pairs x,y,x,y,..., got {text!r}")
+    return tuple(zip(numbers[::2], numbers[1::2], strict=True))
+
+
+def main(argv=None) -> list[dict]:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--states", default="pose,words", help=f"comma-separated, of {STATES} (default: both)"
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=1000,
+        help="learning episodes (default: 1000, "
+        "as many as Saccade-Tree's default policy phases hold)",
+    )
+    parser.add_argument("--cell", type=float, default=0.1, help="pose cell side, m (default: 0.1)")
+    parser.add_argument(
+        "--headings",
+        type=int,
+        default=12,
+        help="heading sectors (default: 12, one per 30 deg turn)",
+    )
+    parser.add_argument(
+        "--foas",
+        type=parse_foas,
+        default=parse_foas("80,120,160,120,240,120"),
+        help="FOA centres x,y,... for the words state (default: three across the horizon)",
+    )
+    parser.add_argument(
+        "--starts",
+        type=int,
+        default=EpuckTask.eval_starts,
+        help="held-out start poses (default: 50)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seeds learning and the codebook (default: 0)"
+    )
+    parser.add_argument("--summary", type=Path, default=None, help="write the results as JSON here")
+    args = parser.parse_args(argv)
+    kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
+    unknown = sorted(set(kinds) - set(STATES))
+    if unknown or not kinds:
+        raise SystemExit(f"error: --states takes {STATES}, got {args.states!r}")
+    if args.episodes < 1 or args.starts < 1 or args.cell <= 0 or args.headings < 1:
+        raise SystemExit("error: --episodes, --starts and --headings must be >= 1 and --cell > 0")
+    task = EpuckTask(eval_starts=args.starts)
+    results = []
+    for kind in kinds:
+        result = run(kind, task, args)
+        results.append(result)
+        print(
+            f"{kind:>6}: greedy success {result['success_rate']:.0%}, collisions {result['collision_rate']:.0%} "
+            f"from {args.starts} held-out starts; {result['n_states']} states; goal in "
+            f"{result['training_goal_rate_first_tenth']:.0%} of the first and "
+            f"{result['training_goal_rate_last_tenth']:.0%} of the last tenth of training; "
+            f"{result['training_seconds']:.0f} s"
+            + (
+                f"; {result['empty_word_fraction']:.0%} of the FOAs EMPTY"
+                if kind == "words"
+                else ""
+            ),
+            flush=True,
+        )
+    if args.summary:
+        runkit.write_summary_file(args.summary, results)
+    return results
+
+
+if __name__ == "__main__":
+    main()

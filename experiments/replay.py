@@ -1,0 +1,236 @@
+"""Summarise a recorded run and render its decisions as a video.
+
+Reads a run log written by :class:`recording.McapRecorder` (a killed run's
+truncated file too) and prints the episodes, returns and the tree's growth per
+phase (``/metrics/phase``). With ``--video`` it draws each recorded image with
+what ``/camera/foa`` holds (the FOA circles of radius ``r``, the scanpath, the
+word read at each FOA) and the step's action and reward, as Foxglove's Image
+panel shows them.
+
+Examples
+--------
+    python scripts/replay.py runs/gridworld/run.mcap
+    python scripts/replay.py runs/gridworld/run.mcap --video replay.mp4 --fps 4
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from recording import RunLog, read_run
+from recording.channels import (
+    EPISODE_TOPIC,
+    FOA_TOPIC,
+    IMAGE_TOPIC,
+    PHASE_TOPIC,
+    PIXEL_CENTRE_OFFSET,
+    STEP_TOPIC,
+)
+
+
+def summarize(run: RunLog, path: Path) -> str:
+    """A text summary: file state, config, episodes and returns, then one line per phase."""
+    lines = [
+        f"{path}: "
+        + ("complete" if run.complete else "truncated (no footer): every flushed episode was read")
+    ]
+    config = run.metadata.get("config", {})
+    if config:
+        lines.append("config: " + ", ".join(f"{key}={value}" for key, value in config.items()))
+    episodes = run.messages(EPISODE_TOPIC)
+    returns = [episode["return"] for episode in episodes]
+    lines.append(
+        f"episodes: {len(episodes)} (steps: {sum(e['steps'] for e in episodes)}, "
+        f"decisions recorded with images: {len(run.get(IMAGE_TOPIC, []))})"
+    )
+    if returns:
+        tenth = max(1, len(returns) // 10)
+        lines.append(
+            f"returns: mean {np.mean(returns):.3f}; "
+            f"first {tenth} episodes {np.mean(returns[:tenth]):.3f}, "
+            f"last {tenth} episodes {np.mean(returns[-tenth:]):.3f}; "
+            f"successes {sum(e['success'] for e in episodes)}/{len(episodes)}"
+        )
+    phases = run.messages(PHASE_TOPIC)
+    if phases:
+        lines.append("phases (states over time):")
+        lines.append(
+            f"{'phase':>5}  {'kind':<11} {'states':>6} {'depth':>6} {'return':>8} "
+            f"{'success':>7} {'aliased':>7} {'splits':>6}"
+        )
+        for phase in phases:
+            lines.append(
+                f"{phase['phase']:>5}  {phase['phase_kind']:<11} {phase['n_states']:>6} "
+                f"{phase['avg_depth']:>6.2f} {_number(phase['mean_return']):>8} "
+                f"{_number(phase['success_rate']):>7} {phase['n_aliased']:>7} "
+                f"{phase['n_splits']:>6}"
+            )
+    return "\n".join(lines)
+
+
+def _number(value) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+def _bgr(color) -> tuple[int, int, int]:
+    return (round(255 * color.b), round(255 * color.g), round(255 * color.r))
+
+
+def _pixel(point, scale: int) -> tuple[int, int]:
+    # Annotation positions have their origin at the corner of pixel (0, 0);
+    # cv2 draws at pixel indices.
+    return (
+        round((point.x - PIXEL_CENTRE_OFFSET) * scale),
+        round((point.y - PIXEL_CENTRE_OFFSET) * scale),
+    )
+
+
+def draw_frame(image_bgr: np.ndarray, annotations, step: dict | None, scale: int) -> np.ndarray:
+    """The image scaled by ``scale``, with the ``/camera/foa`` annotations and the step drawn."""
+    frame = (
+        cv2.resize(image_bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        if scale != 1
+        else image_bgr.copy()
+    )
+    if annotations is not None:
+        for path in annotations.points:
+            points = np.array([_pixel(p, scale) for p in path.points], np.int32)
+            if len(points) > 1:
+                cv2.polylines(frame, [points], False, _bgr(path.outline_color), 1, cv2.LINE_AA)
+        for circle in annotations.circles:
+            radius = round(circle.diameter / 2 * scale)
+            cv2.circle(
+                frame,
+                _pixel(circle.position, scale),
+                radius,
+                _bgr(circle.outline_color),
+                1,
+                cv2.LINE_AA,
+            )
+        for text in annotations.texts:
+            cv2.putText(
+                frame,
+                text.text,
+                _pixel(text.position, scale),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.35 * scale,
+                _bgr(text.text_color),
+                1,
+                cv2.LINE_AA,
+            )
+    if step is not None:
+        caption = (
+            f"ep {step['episode']} step {step['step']}  s={step['state']}  "
+            f"{step['action_name']}  r={step['reward']:+.2f}"
+        )
+        height = frame.shape[0]
+        cv2.rectangle(frame, (0, height - 16), (frame.shape[1], height), (0, 0, 0), -1)
+        cv2.putText(
+            frame,
+            caption,
+            (3, height - 4),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.38,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
+    return frame
+
+
+def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, Path]:
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+    if writer.isOpened():
+        return writer, path
+    fallback = path.with_suffix(".avi")
+    print(
+        f"this OpenCV build cannot write {path.suffix or 'mp4'} with the mp4v codec; "
+        f"writing Motion-JPEG {fallback} instead",
+        file=sys.stderr,
+    )
+    writer = cv2.VideoWriter(str(fallback), cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    if not writer.isOpened():
+        raise RuntimeError(
+            f"OpenCV can write neither mp4v nor MJPG video to {path.parent}; "
+            "check the folder is writable and opencv-python-headless is installed"
+        )
+    return writer, fallback
+
+
+def render_video(run: RunLog, path: Path, fps: float, scale: int) -> tuple[Path, int]:
+    """Write every recorded image with its scanpath; return the file written and frame count."""
+    images = run.get(IMAGE_TOPIC, [])
+    if not images:
+        raise ValueError(
+            "the run has no recorded images: it was recorded with log_every=0, or "
+            "killed before its first episode was flushed"
+        )
+    annotations = {logged.log_time: logged.message for logged in run.get(FOA_TOPIC, [])}
+    steps = {logged.log_time: logged.message for logged in run.get(STEP_TOPIC, [])}
+    writer, size, written = None, None, path
+    try:
+        for logged in images:
+            image = cv2.imdecode(np.frombuffer(logged.message.data, np.uint8), cv2.IMREAD_COLOR)
+            frame = draw_frame(
+                image, annotations.get(logged.log_time), steps.get(logged.log_time), scale
+            )
+            if writer is None:
+                size = (frame.shape[1], frame.shape[0])
+                writer, written = _open_writer(path, fps, size)
+            if (frame.shape[1], frame.shape[0]) != size:
+                frame = cv2.resize(frame, size, interpolation=cv2.INTER_AREA)
+            writer.write(frame)
+    finally:
+        if writer is not None:
+            writer.release()
+    return written, len(images)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description="Summarise a recorded Saccade-Tree run (.mcap) and optionally render "
+        "its decisions with their scanpaths as a video.",
+    )
+    parser.add_argument(
+        "run", type=Path, metavar="RUN.mcap", help="run log written by McapRecorder"
+    )
+    parser.add_argument(
+        "--video",
+        type=Path,
+        metavar="OUT.mp4",
+        help="render the recorded images with their FOAs to this video "
+        "(mp4v; falls back to Motion-JPEG .avi when mp4 cannot be written)",
+    )
+    parser.add_argument(
+        "--fps", type=float, default=4.0, help="video frames per second (default: 4)"
+    )
+    parser.add_argument(
+        "--scale",
+        type=int,
+        default=2,
+        help="enlarge images by this whole factor in the video (default: 2)",
+    )
+    args = parser.parse_args(argv)
+    if not args.run.is_file():
+        parser.error(f"no run log at {args.run}")
+    if not (args.fps > 0 and math.isfinite(args.fps)):
+        parser.error(f"--fps must be a positive number, got {args.fps}")
+    if args.scale < 1:
+        parser.error(f"--scale must be a whole number >= 1, got {args.scale}")
+
+    run = read_run(args.run)
+    print(summarize(run, args.run))
+    if args.video is not None:
+        written, n_frames = render_video(run, args.video, args.fps, args.scale)
+        print(f"video: {written} ({n_frames} frames at {args.fps:g} fps)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

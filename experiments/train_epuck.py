@@ -1,0 +1,223 @@
+#!/usr/bin/env python
+"""The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
+
+Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
+learns on 2 cores in 10-16 minutes (857-935 s measured with other runs beside it),
+evaluating the greedy policy from 20 validation starts after every policy phase, then
+evaluates the kept model from 50 held-out start poses beside a random policy
+(docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
+(after every iteration), best.json (the best policy phase's model so far),
+model.json, summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
+
+    python scripts/train_epuck.py                          # defaults
+    python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
+    python scripts/train_epuck.py --max-episodes 4 --max-iterations 2 --eval-starts 3   # CI-sized
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from experiments import runkit
+from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
+from experiments.plots import draw_tree, plot_learning_curve
+from learner import AgentConfig, SaccadeTreeAgent
+from learner.foa import valid_centre_ranges
+from learner.pruning import prune
+from sim.arena import CAMERA_HEIGHT, CAMERA_WIDTH, arena_description
+from sim.epuck import ACTION_NAMES
+
+
+def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -> Path:
+    """Camera images from random poses with the scanpath the agent took drawn on them."""
+    tiles = []
+    for index in range(n_images):
+        observation, _ = env.reset(seed=seed + index)
+        agent.begin_episode()
+        traversal, action = agent.decide(observation)
+        image = cv2.cvtColor(observation["image"], cv2.COLOR_RGB2BGR)
+        points = traversal.scanpath
+        for i, (x, y) in enumerate(points):
+            cv2.circle(image, (x, y), agent.config.radius, (0, 255, 255), 1)
+            cv2.putText(
+                image,
+                str(traversal.words[i]),
+                (x + 4, y - 4),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.35,
+                (0, 255, 255),
+                1,
+            )
+        if len(points) > 1:
+            cv2.polylines(image, [np.array(points, np.int32)], False, (0, 200, 255), 1)
+        label = f"state {traversal.leaf}: {agent.action_names_[action]}"
+        cv2.putText(image, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1)
+        tiles.append(image)
+    rows = [np.hstack(tiles[i : i + 3]) for i in range(0, len(tiles), 3)]
+    cv2.imwrite(str(path), np.vstack(rows))
+    return path
+
+
+def save_best(agent, path: Path, success: float) -> None:
+    """The model at the end of a policy phase, with its validation success and phase index."""
+    data = {**agent.to_dict(), "validation_success": success, "kept_phase": agent.phase_index_}
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(data))
+    temporary.replace(path)  # atomic: a kill mid-write leaves the previous best
+
+
+def best_score(path: Path) -> float:
+    return float(json.loads(path.read_text())["validation_success"])
+
+
+def keep_the_better(agent, best_file: Path, env, task: EpuckTask):
+    """The final (pruned) model, or the best policy phase's model, pruned, if it did better
+    on the validation starts. Pruning never changes a greedy action (learner/pruning.py),
+    so the snapshot's validation score holds for it."""
+    final = rates(agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+    data = json.loads(best_file.read_text())
+    if data["validation_success"] <= final:
+        return agent, agent.curve_[-1]["phase"]
+    best, kept_phase = SaccadeTreeAgent.from_dict(data), data["kept_phase"]
+    prune(best.tree_, best.q_table_, best.visits_)
+    best.call_iteration_, best.curve_ = None, agent.curve_
+    return best, kept_phase
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    runkit.add_dataclass_arguments(parser, EpuckTask, title="task")
+    runkit.add_dataclass_arguments(
+        parser, AgentConfig, defaults=EPUCK_AGENT_DEFAULTS, title="agent (e-puck defaults)"
+    )
+    runkit.add_run_arguments(parser)
+    parser.add_argument(
+        "--resume", action="store_true", help="continue from <out>/checkpoint.json (needs --out)"
+    )
+    return parser
+
+
+def main(argv=None) -> dict:
+    args = build_parser().parse_args(argv)
+    if args.resume and args.out is None:
+        raise SystemExit("error: --resume needs --out, the run folder to continue")
+    try:
+        task = runkit.dataclass_from_args(EpuckTask, args)
+        config = runkit.agent_config(args)
+        valid_centre_ranges(CAMERA_WIDTH, CAMERA_HEIGHT, config.radius)  # before any work
+    except ValueError as error:
+        raise SystemExit(f"error: {error}") from error
+    run = runkit.RunFolder(args.out, "epuck")
+    checkpoint = run.file("checkpoint.json")
+    env = task.make_env()
+    if args.resume:
+        if not checkpoint.exists():
+            raise SystemExit(f"error: nothing to resume: {checkpoint} does not exist")
+        try:
+            agent = SaccadeTreeAgent.load(checkpoint)
+        except ValueError as error:
+            raise SystemExit(f"error: {error}") from error
+        previous = json.loads(run.file("config.json").read_text())
+        elapsed_before = float(previous.get("elapsed_seconds", 0.0))
+        print(
+            f"resuming from {checkpoint}: {agent.tree_.n_leaves} states, {len(agent.curve_)} phases done"
+        )
+    else:
+        agent = SaccadeTreeAgent(config)
+        elapsed_before = 0.0
+    everything = {"task": asdict(task), "agent": agent.config.to_dict()}
+    run.write_json("config.json", everything)
+    recorder = runkit.make_recorder(
+        args,
+        run,
+        {**asdict(task), **agent.config.to_dict()},
+        arena=arena_description(),
+        action_names=ACTION_NAMES,
+        resume=args.resume,
+    )
+    started = time.perf_counter()
+
+    def save_checkpoint(learning_agent):
+        learning_agent.save(checkpoint)
+        run.write_json(
+            "config.json",
+            {**everything, "elapsed_seconds": elapsed_before + time.perf_counter() - started},
+        )
+        if recorder is not None:
+            recorder.flush()
+
+    best_file = run.file("best.json")  # the best policy phase's model so far, kept across --resume
+    if not args.resume:
+        best_file.unlink(missing_ok=True)
+
+    def phase_success(learning_agent) -> float:
+        success = rates(learning_agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+        if task.keep_best and (not best_file.exists() or success >= best_score(best_file)):
+            save_best(learning_agent, best_file, success)
+        return success
+
+    try:
+        agent.learn(
+            env,
+            callbacks=[recorder] if recorder else [],
+            progress=not args.quiet,
+            resume=args.resume,
+            on_iteration=save_checkpoint,
+            evaluate=phase_success if task.phase_eval_starts else None,
+        )
+        training_seconds = elapsed_before + time.perf_counter() - started
+        training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
+        kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
+        if task.keep_best and task.phase_eval_starts and best_file.exists():
+            final = agent
+            agent, kept_phase = keep_the_better(agent, best_file, env, task)
+            if recorder is not None and agent is not final:  # the log ends with the kept tree
+                recorder.on_tree_change(final.clock_ns_, agent.tree_.to_dict())
+    finally:
+        if recorder is not None:
+            recorder.close()
+    agent.save(run.file("model.json"))
+    agent.save(checkpoint)
+    evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env)
+    decisions = sum(r["steps"] for r in agent.curve_)
+    summary = {
+        **agent.summary(),
+        "success_rate": evaluation["success_rate"],
+        "collision_rate": evaluation["collision_rate"],
+        "mean_steps_to_goal": evaluation["mean_steps_to_goal"],
+        "random_success_rate": evaluation["random"]["success_rate"],
+        "random_collision_rate": evaluation["random"]["collision_rate"],
+        "eval_starts": task.eval_starts,
+        "eval_seed": task.eval_seed,
+        "training_seconds": training_seconds,
+        "wall_seconds": training_seconds,
+        "decisions": decisions,
+        "kept_phase": kept_phase,
+        "empty_word_fraction": training_empty_fraction,
+        "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
+        "seed": agent.config.seed,
+    }
+    draw_tree(agent, run.file("tree.png"))
+    scanpath_picture(agent, env, run.file("scanpaths.png"))
+    plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+    runkit.write_summary(args, run, summary)
+    print(
+        f"states={summary['n_states']} depth={summary['avg_depth']:.2f} phases={summary['phases']} "
+        f"success={summary['success_rate']:.0%} (random {summary['random_success_rate']:.0%}) "
+        f"training={training_seconds / 60:.1f} min"
+    )
+    print(f"run folder: {run.path}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()
