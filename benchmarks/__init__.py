@@ -79,5 +79,5 @@ def skipped(section: str, measure: str, error: Exception) -> dict:
 
 
 def check(name: str, value: float, target: str, passed: bool) -> dict:
-    """One PASS/FAIL target of issue 6."""
+    """One PASS/FAIL target (the targets are listed in docs/performance.md, 'Results')."""
     return {"check": name, "value": value, "target": target, "passed": bool(passed)}

@@ -7,8 +7,8 @@ keypoint, so with a small margin keypoints near the circle's edge go missing and
 descriptors lose part of their window. This section measures, side by side at
 320x240 with r = 10, for several margins:
 
-- the time of one FOA against one full-image SIFT pass (the ratio issue 6 asks
-  about is this over the FOAs of a decision);
+- the time of one FOA against one full-image SIFT pass (the ratio that
+  docs/performance.md checks is this over the FOAs of a decision);
 - the pixels SIFT processes per FOA;
 - **agreement**: the fraction of FOAs whose word equals the word SIFT gives when
   it sees the whole image (keypoints and descriptors from the full pass, the

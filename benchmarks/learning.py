@@ -1,4 +1,4 @@
-"""Environment and learning throughput (issue 6).
+"""Environment and learning throughput (docs/performance.md, 'Environments and learning').
 
 - Environments: random-action steps per second of the 4x4 gridworld and of
   100-object recognition (one step per episode, reset included), and of the
@@ -32,6 +32,8 @@ import numpy as np
 
 from benchmarks import check, row, skipped
 from benchmarks.memory import PhaseProbe
+from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
+from experiments.train_gridworld import GridworldTask
 
 TARGET_GRIDWORLD_SECONDS = 30.0
 TARGET_RECOGNITION_SECONDS = 120.0
@@ -48,20 +50,6 @@ def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
         if terminated or truncated:
             env.reset()
     return n_steps / (time.perf_counter() - started)
-
-
-def make_epuck_env():
-    """The e-puck servoing env of the main job's task (``experiments.epuck.EpuckTask``)."""
-    from experiments.epuck import EpuckTask
-
-    return EpuckTask().make_env()
-
-
-def epuck_agent_settings() -> dict:
-    """The e-puck's agent settings (``experiments.epuck.EPUCK_AGENT_DEFAULTS``)."""
-    from experiments.epuck import EPUCK_AGENT_DEFAULTS
-
-    return dict(EPUCK_AGENT_DEFAULTS)
 
 
 def epuck_rates(steps: int, rounds: int) -> dict:
@@ -95,13 +83,6 @@ def timed_learning(agent, env) -> dict:
     }
 
 
-def paper_gridworld():
-    """The paper's 4x4 gridworld (Fig. 1) of the gridworld experiment's task."""
-    from experiments.train_gridworld import GridworldTask
-
-    return GridworldTask().make_env()
-
-
 def recognition_agent(**settings):
     """The agent of the recognition runs: 8 candidates, 5 codewords, r = 10, seed 0."""
     from learner import SaccadeTreeAgent
@@ -115,7 +96,7 @@ def profile_learning(task: str, top: int = 25) -> str:
     from sim.recognition import ObjectRecognitionEnv
 
     if task == "gridworld":
-        env, agent = paper_gridworld(), SaccadeTreeAgent(seed=0)
+        env, agent = GridworldTask().make_env(), SaccadeTreeAgent(seed=0)
     elif task == "recognition":
         env, agent = ObjectRecognitionEnv(n_objects=100), recognition_agent()
     else:
@@ -149,7 +130,7 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
 
     n_steps = 500 if quick else 5000
     rows, checks, data = [], [], {}
-    gridworld = paper_gridworld()
+    gridworld = GridworldTask().make_env()
     n_objects = 10 if quick else 100
     started = time.perf_counter()
     recognition = ObjectRecognitionEnv(n_objects=n_objects)
@@ -199,9 +180,9 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
                             f"< {TARGET_RECOGNITION_SECONDS:.0f}",
                             rec["wall_seconds"] < TARGET_RECOGNITION_SECONDS))
     if epuck_available:
-        settings = {**epuck_agent_settings(), "max_episodes": 3 if quick else 10,
+        settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 10,
                     "max_iterations": 1 if quick else 2}
-        env = make_epuck_env()
+        env = EpuckTask().make_env()
         try:
             learned = timed_learning(SaccadeTreeAgent(**settings), env)
         except Exception as error:

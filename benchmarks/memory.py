@@ -84,10 +84,10 @@ def growth_after_tree_stops(phases: list[dict]) -> dict:
 
 def _gridworld_training(overrides: dict) -> dict:
     """Learn the paper's 4x4 gridworld in this process; runs in the child."""
-    from benchmarks.learning import paper_gridworld
+    from experiments.train_gridworld import GridworldTask
     from learner import SaccadeTreeAgent
 
-    env = paper_gridworld()
+    env = GridworldTask().make_env()
     before = rss_megabytes()
     probe = PhaseProbe()
     agent = SaccadeTreeAgent(seed=0, **overrides)
@@ -97,13 +97,13 @@ def _gridworld_training(overrides: dict) -> dict:
 
 def _epuck_training(overrides: dict) -> dict:
     """A short e-puck learning in this process (the e-puck settings of scripts/train_epuck.py)."""
-    from benchmarks.learning import epuck_agent_settings, make_epuck_env
+    from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
     from learner import SaccadeTreeAgent
 
-    env = make_epuck_env()
+    env = EpuckTask().make_env()
     before = rss_megabytes()
     probe = PhaseProbe()
-    agent = SaccadeTreeAgent(**{**epuck_agent_settings(), **overrides})
+    agent = SaccadeTreeAgent(**{**dict(EPUCK_AGENT_DEFAULTS), **overrides})
     agent.learn(env, callbacks=[probe])
     env.close()
     return _report(agent, probe, before)

@@ -13,7 +13,10 @@ whole ``n x n`` image). Both are measured on the same natural scenes
   the same depth of presence tests (one full pass per decision). The
   Saccade-Tree decides on the scenes and on :data:`VIEWS` transformed views of
   each, so that its cost is averaged over many scanpaths. A Saccade-Tree
-  learned on a 4x4 gridworld of 320x240 scenes is timed alongside.
+  learned on a 4x4 gridworld of 320x240 scenes is timed alongside, and so is
+  the same kind of tree of **anchored** saccades (random offsets from the
+  image's salient anchor, paper section V, :mod:`learner.anchor`), whose
+  decisions also find the anchor once per image.
 
 :func:`foa_lower_bound` compares the project's FOA extraction with OpenCV's
 SIFT ``detectAndCompute`` on the same pre-cut grey crops, with OpenCV's default
@@ -32,7 +35,7 @@ from learner.codebook import Codebook, to_gray
 from learner.foa import FoaExtractor, valid_centre_ranges
 from learner.history import History
 from learner.percept import Percept
-from learner.tree import PresenceTest, SaccadeTest, SaccadeTree
+from learner.tree import AnchoredSaccadeTest, PresenceTest, SaccadeTest, SaccadeTree
 from sim.scenes import load_scene, transformed_views
 
 SIZES = ((160, 120), (320, 240), (640, 480), (1280, 960))
@@ -46,6 +49,8 @@ VIEWS = 5
 #: Targets (docs/performance.md). RLVC's decision against Saccade-Tree's at 320x240: 20x;
 #: the first target, 30x, was above what 2 FOAs of r = 10 can reach.
 TARGET_RATIO_320 = 20.0
+#: RLVC's decision against an anchored Saccade-Tree's at 640x480 (docs/results.md, Fig. 7a).
+TARGET_RATIO_ANCHORED_640 = 5.0
 TARGET_SCALE_GROWTH = 0.20
 TARGET_BOUND_RATIO = 1.5
 
@@ -56,15 +61,20 @@ def fit_codebook(scenes: tuple[str, ...]) -> Codebook:
 
 
 def random_saccade_tree(
-    width: int, height: int, depth: int, n_values: int, rng: np.random.Generator
+    width: int, height: int, depth: int, n_values: int, rng: np.random.Generator,
+    anchored: bool = False,
 ) -> SaccadeTree:
-    """A complete Saccade-Tree of ``depth`` levels of saccades to random FOAs, a child per word."""
+    """A complete Saccade-Tree of ``depth`` levels of saccades to random FOAs, a child per word;
+    ``anchored``: to random offsets within half the image's half-size from its anchor."""
     xs, ys = valid_centre_ranges(width, height, RADIUS)
+    if anchored:
+        xs, ys = range(-width // 4, width // 4 + 1), range(-height // 4, height // 4 + 1)
+    kind = AnchoredSaccadeTest if anchored else SaccadeTest
     tree, frontier = SaccadeTree(), [0]
     for _ in range(depth):
         grown = []
         for leaf in frontier:
-            test = SaccadeTest(int(rng.integers(xs.start, xs.stop)), int(rng.integers(ys.start, ys.stop)))
+            test = kind(int(rng.integers(xs.start, xs.stop)), int(rng.integers(ys.start, ys.stop)))
             grown += tree.split(leaf, test, dict.fromkeys(range(n_values), 1))
         frontier = grown
     return tree
@@ -144,6 +154,8 @@ def perception_per_decision(codebook: Codebook, scenes: tuple[str, ...], rounds:
             "saccade_tree": _decisions(saccade_tree, extractor, views * max(1, FOAS_PER_IMAGE // (TREE_DEPTH * (1 + VIEWS)))),
             "rlvc_tree": _decisions(presence_tree(TREE_DEPTH, N_CODEWORDS, rng), extractor, originals),
         }
+        anchored_tree = random_saccade_tree(width, height, TREE_DEPTH, N_CODEWORDS + 1, rng, anchored=True)
+        calls["anchored_tree"] = _decisions(anchored_tree, extractor, views * max(1, FOAS_PER_IMAGE // (TREE_DEPTH * (1 + VIEWS))))
         for kind, kind_calls in calls.items():
             name = f"{kind}@{width}x{height}"
             batches[name] = batch(kind_calls)
@@ -237,6 +249,7 @@ def _perception_rows(measured: dict) -> list[dict]:
         foa, full, saccade, rlvc = (
             measured[f"{kind}@{size}"] for kind in ("foa", "full_pass", "saccade_tree", "rlvc_tree")
         )
+        anchored = measured[f"anchored_tree@{size}"]
         rows += [
             row("perception", f"(a) one FOA, r={RADIUS}, {size}", foa["best"] * 1e3, "ms",
                 f"{foa['pixels']:.0f} px, cpu {foa['cpu_median'] * 1e3:.2f} ms"),
@@ -249,6 +262,11 @@ def _perception_rows(measured: dict) -> list[dict]:
             row("perception", f"(b) RLVC decision, depth {TREE_DEPTH}, {size}", rlvc["best"] * 1e3, "ms",
                 f"{rlvc['pixels']:.0f} px, cpu {rlvc['cpu_median'] * 1e3:.1f} ms; "
                 f"{rlvc['best'] / saccade['best']:.1f}x Saccade-Tree"),
+            row("perception", f"(b) anchored Saccade-Tree decision, depth {TREE_DEPTH}, {size}",
+                anchored["best"] * 1e3, "ms",
+                f"{anchored['pixels']:.0f} px in {anchored['extractions']:.0f} FOAs and one anchor, "
+                f"cpu {anchored['cpu_median'] * 1e3:.2f} ms; RLVC is {rlvc['best'] / anchored['best']:.1f}x "
+                f"in time, {rlvc['pixels'] / anchored['pixels']:.1f}x in pixels"),
         ]
     learned = measured["learned_saccade_tree"]
     found = learned["learned"]
@@ -266,7 +284,12 @@ def _perception_checks(measured: dict) -> list[dict]:
     one_foa = measured["full_pass@320x240"]["best"] / measured["foa@320x240"]["best"]
     growth = measured["saccade_tree@1280x960"]["best"] / measured["saccade_tree@160x120"]["best"] - 1
     learned_ratio = measured["rlvc_tree@320x240"]["best"] / measured["learned_saccade_tree"]["best"]
+    rlvc_640, anchored_640 = measured["rlvc_tree@640x480"], measured["anchored_tree@640x480"]
+    anchored_ratio = min(rlvc_640["best"] / anchored_640["best"], rlvc_640["pixels"] / anchored_640["pixels"])
     return [
+        check(f"640x480: RLVC / anchored Saccade-Tree per decision, the lower of time and pixels "
+              f"(trees of depth {TREE_DEPTH})", anchored_ratio, f">= {TARGET_RATIO_ANCHORED_640:.0f}",
+              anchored_ratio >= TARGET_RATIO_ANCHORED_640),
         check("320x240: RLVC / learned Saccade-Tree time per decision", learned_ratio,
               f">= {TARGET_RATIO_320:.0f}", learned_ratio >= TARGET_RATIO_320),
         check(f"320x240: RLVC / Saccade-Tree time per decision (trees of depth {TREE_DEPTH})", ratio,

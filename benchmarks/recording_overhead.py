@@ -11,7 +11,7 @@ round and its median; the CPU time of the process (all threads) is reported
 beside the wall clock, since the recorder encodes images on a thread of its
 own that can use a second core.
 
-Scenarios, all with 320 x 240 images (the e-puck camera's size, SPEC.md 4):
+Scenarios, all with 320 x 240 images (the e-puck camera's size, paper section III.E):
 
 - ``gridworld cached``: the paper's 4 x 4 gridworld whose 16 cells show
   natural photos, word cache on (the default). Images recur, FOAs are read
@@ -136,13 +136,13 @@ def gridworld_scenarios(episodes: int, iterations: int, seed: int) -> list[Scena
 def epuck_scenario(episodes: int, iterations: int, seed: int) -> Scenario | str:
     """The e-puck scenario, or why it cannot run here."""
     try:
-        from benchmarks.learning import epuck_agent_settings, make_epuck_env
+        from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
         from sim.arena import arena_description
 
-        settings = epuck_agent_settings()
+        settings = dict(EPUCK_AGENT_DEFAULTS)
         settings.update(max_episodes=episodes, max_iterations=iterations, seed=seed)
         config = AgentConfig(**settings)
-        env = make_epuck_env()
+        env = EpuckTask().make_env()
         try:  # the codebook from random-walk images, as learn() would fit it
             rng = np.random.default_rng(seed)
             observation, _ = env.reset(seed=seed)
@@ -157,7 +157,7 @@ def epuck_scenario(episodes: int, iterations: int, seed: int) -> Scenario | str:
         codebook = Codebook(config.n_codewords, config.codebook_max_descriptors, config.seed)
         codebook.fit(images)
         config = AgentConfig(**{**config.to_dict(), "codebook_images": 1})
-        return Scenario("e-puck", make_epuck_env, config, codebook, arena=arena_description())
+        return Scenario("e-puck", EpuckTask().make_env, config, codebook, arena=arena_description())
     except Exception as error:  # another helper's environment: report, do not fail the rest
         return f"{type(error).__name__}: {error}"
 

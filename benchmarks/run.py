@@ -1,4 +1,4 @@
-"""Run every benchmark of issue 6, print one table and write the results as JSON.
+"""Run every benchmark of docs/performance.md, print one table and write the results as JSON.
 
     python -m benchmarks                      # everything (several minutes on 2 cores)
     python -m benchmarks --quick              # smoke run
@@ -6,7 +6,7 @@
 
 Sections: ``perception`` and ``foa-bound`` (:mod:`benchmarks.perception`),
 ``foa-margin`` (:mod:`benchmarks.foa_margin`), ``throughput`` (:mod:`benchmarks.learning`), ``memory``
-(:mod:`benchmarks.memory`). Each target of issue 6 is printed PASS or FAIL.
+(:mod:`benchmarks.memory`). Each target (docs/performance.md, 'Results') is printed PASS or FAIL.
 The machine (CPU model, cores, load, library versions) is described in the
 output and the JSON, because every number depends on it; docs/performance.md
 explains the measurements.
@@ -65,9 +65,9 @@ def machine() -> dict:
 def epuck_importable() -> tuple[bool, str]:
     """Whether :mod:`sim.epuck` imports, builds and steps (another helper is finishing it)."""
     try:
-        from benchmarks.learning import make_epuck_env
+        from experiments.epuck import EpuckTask
 
-        env = make_epuck_env()
+        env = EpuckTask().make_env()
         try:
             env.reset(seed=0)
             env.step(0)

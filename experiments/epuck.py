@@ -77,17 +77,22 @@ class EpuckTask:
             raise ValueError(f"step_reward must lie in [-1, 0], got {self.step_reward!r}")
 
     def make_env(self):
-        """The servoing env with this task's turn, forward step, cost of time and step limit."""
-        from gymnasium.wrappers import TimeLimit
+        """The servoing env with this task's turn, forward step, cost of time and step limit.
 
-        from sim.epuck import EpuckServoEnv
+        ``gymnasium.make`` of the registered ``SaccadeTree/EpuckServo-v0`` (sim/registration.py,
+        whose settings are the default task's), with every setting of this task passed.
+        """
+        import gymnasium
 
-        env = EpuckServoEnv(
+        from sim.registration import EPUCK_ID
+
+        return gymnasium.make(
+            EPUCK_ID,
+            max_episode_steps=self.max_episode_steps,
             turn_angle=math.radians(self.turn_angle_deg),
             forward_distance=self.forward_distance,
             step_reward=self.step_reward,
         )
-        return TimeLimit(env, max_episode_steps=self.max_episode_steps)
 
 
 class RandomPolicy:

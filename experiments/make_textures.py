@@ -1,8 +1,9 @@
 """Make the e-puck arena's wall and floor textures from scikit-image's bundled photos.
 
 The paper's visual-servoing arena (section III.E, Fig. 8a) is "carpeted with natural
-scenes"; SPEC.md section 6 fixes the source: the CC0 / public-domain photos shipped
-inside the scikit-image wheel, so nothing is downloaded. Each wall gets one photo and
+scenes"; the project takes them from the CC0 / public-domain photos shipped inside
+the scikit-image wheel (docs/image_sources.md, 'Natural scenes'), so nothing is
+downloaded. Each wall gets one photo and
 the floor another. The PNGs are generated once and checked in under
 ``assets/textures/`` together with ``ATTRIBUTION.md``; run this script again only to
 change them::
@@ -26,7 +27,7 @@ import skimage.data
 from PIL import Image
 from skimage.transform import resize
 
-TEXTURE_DIR = Path(__file__).resolve().parent.parent / "assets" / "textures"
+from sim.arena import TEXTURE_DIR
 
 
 @dataclass(frozen=True)

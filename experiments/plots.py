@@ -10,12 +10,16 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from learner.history import NULL
-from learner.tree import HistoryTest, PresenceTest, SaccadeTest
+from learner.tree import SACCADE_TESTS, AnchoredSaccadeTest, HistoryTest, PresenceTest, SaccadeTest
 
 
 def _test_label(test) -> str:
     if isinstance(test, SaccadeTest):
         return f"FOA\n({test.x},{test.y})"
+    if isinstance(test, AnchoredSaccadeTest):
+        # No fixed pixels: the FOA is this offset from each image's anchor (learner/anchor.py).
+        offset = f"({test.dx},{test.dy})"
+        return f"FOA\nanchor+{'sR' if test.similarity else ''}{offset}"
     if isinstance(test, HistoryTest):
         return f"{'a' if test.of == 'action' else 's'}[t-{test.lag}]"
     if isinstance(test, PresenceTest):
@@ -26,7 +30,7 @@ def _test_label(test) -> str:
 def _edge_label(test, value, n_codewords, action_names) -> str:
     if value == NULL and isinstance(test, HistoryTest):
         return "NULL"
-    if isinstance(test, SaccadeTest):
+    if isinstance(test, SACCADE_TESTS):
         return "EMPTY" if value == n_codewords else str(value)
     if isinstance(test, HistoryTest) and test.of == "action":
         return action_names[value] if 0 <= value < len(action_names) else str(value)

@@ -70,6 +70,22 @@ def dataclass_from_args(cls, args: argparse.Namespace):
     return cls(**{f.name: getattr(args, f.name) for f in dataclasses.fields(cls)})
 
 
+def training_parser(
+    description: str, task_class, agent_defaults: dict | None = None, agent_title: str = "paper"
+) -> argparse.ArgumentParser:
+    """A training command's parser: the task's flags, the agent's (``AgentConfig`` with
+    ``agent_defaults`` over the paper's), and the run folder and log flags."""
+    parser = argparse.ArgumentParser(
+        description=description, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_dataclass_arguments(parser, task_class, title="task")
+    add_dataclass_arguments(
+        parser, AgentConfig, defaults=agent_defaults, title=f"agent ({agent_title} defaults)"
+    )
+    add_run_arguments(parser)
+    return parser
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("run folder and log")
     group.add_argument(
@@ -181,6 +197,20 @@ def train_and_record(task, config, learn, evaluate, leaf_labels, action_names, r
         plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
         run.write_json("summary.json", summary)
     return summary
+
+
+def trainer(learn, evaluate, leaf_labels, action_names):
+    """A training script's ``train(task, config, run=None, args=None, progress=False) -> summary``:
+    :func:`train_and_record` with the task's own ``learn``, ``evaluate``, ``leaf_labels`` and
+    ``action_names(task) -> names``."""
+
+    def train(task, config, run: RunFolder | None = None, args=None, progress=False) -> dict:
+        """Learn on the task, evaluate, write the run folder; return the summary."""
+        return train_and_record(
+            task, config, learn, evaluate, leaf_labels, action_names(task), run, args, progress
+        )
+
+    return train
 
 
 def run_main(parser, task_class, script: str, train, keys, argv=None) -> dict:

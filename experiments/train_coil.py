@@ -2,7 +2,7 @@
 """Saccade-Tree (or RLVC) object recognition: paper section III.C and Fig. 7b.
 
 Class labels take the place of physical actions: one image per one-step
-episode, +1 for the right label and -1 for any other (SPEC.md 3).
+episode, +1 for the right label and -1 for any other (the n x n reward matrix of III.C).
 
 Examples::
 
@@ -131,28 +131,13 @@ def class_labels(agent, env) -> dict[int, str]:
     return {leaf: ",".join(map(str, labels)) for leaf, labels in found.items()}
 
 
-def train(
-    task: RecognitionTask,
-    config: AgentConfig,
-    run: runkit.RunFolder | None = None,
-    args=None,
-    progress=False,
-) -> dict:
-    """Learn on the task, evaluate, write the run folder; return the summary."""
-    return runkit.train_and_record(
-        task, config, learn, evaluate, class_labels, tuple(f"class {k}" for k in range(task.n_objects)), run, args, progress
-    )
+train = runkit.trainer(
+    learn, evaluate, class_labels, lambda task: tuple(f"class {k}" for k in range(task.n_objects))
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    runkit.add_dataclass_arguments(parser, RecognitionTask, title="task")
-    runkit.add_dataclass_arguments(
-        parser, AgentConfig, RECOGNITION_DEFAULTS, title="agent (paper defaults)"
-    )
-    runkit.add_run_arguments(parser)
+    parser = runkit.training_parser(__doc__, RecognitionTask, RECOGNITION_DEFAULTS)
     # One-step episodes come by the thousand: record fewer of them in full than the gridworld.
     parser.set_defaults(log_every=100)
     return parser

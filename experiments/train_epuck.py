@@ -2,7 +2,7 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores in 10-16 minutes (857-935 s measured with other runs beside it),
+learns on 2 cores in 10-16 minutes (timings in docs/epuck.md, 'Training'),
 evaluating the greedy policy from 20 validation starts after every policy phase, then
 evaluates the kept model from 50 held-out start poses beside a random policy
 (docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
@@ -28,7 +28,7 @@ import numpy as np
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
 from experiments.plots import draw_tree, plot_learning_curve
-from learner import AgentConfig, SaccadeTreeAgent
+from learner import SaccadeTreeAgent
 from learner.foa import valid_centre_ranges
 from learner.pruning import prune
 from sim.arena import CAMERA_HEIGHT, CAMERA_WIDTH, arena_description
@@ -92,14 +92,7 @@ def keep_the_better(agent, best_file: Path, env, task: EpuckTask):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    runkit.add_dataclass_arguments(parser, EpuckTask, title="task")
-    runkit.add_dataclass_arguments(
-        parser, AgentConfig, defaults=EPUCK_AGENT_DEFAULTS, title="agent (e-puck defaults)"
-    )
-    runkit.add_run_arguments(parser)
+    parser = runkit.training_parser(__doc__, EpuckTask, EPUCK_AGENT_DEFAULTS, "e-puck")
     parser.add_argument(
         "--resume", action="store_true", help="continue from <out>/checkpoint.json (needs --out)"
     )

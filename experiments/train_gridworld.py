@@ -104,7 +104,7 @@ def cell_classes(env) -> list[list]:
 
 
 def evaluate(agent, env) -> dict:
-    """The summary of SPEC.md 5: states, depth, phases, policy optimality, SRI, perception cost."""
+    """The measures of docs/algorithm.md: states, depth, phases, policy optimality, SRI, perception cost."""
     config = agent.config
     optimality = policy_optimality(agent, env)
     cost = agent.perception_cost()
@@ -141,27 +141,13 @@ def evaluate(agent, env) -> dict:
     }
 
 
-def train(
-    task: GridworldTask,
-    config: AgentConfig,
-    run: runkit.RunFolder | None = None,
-    args=None,
-    progress=False,
-) -> dict:
-    """Learn on the task, evaluate, write the run folder; return the summary."""
-    return runkit.train_and_record(
-        task, config, learn, evaluate, cell_labels, VisualGridworldEnv.ACTION_NAMES, run, args, progress
-    )
+train = runkit.trainer(
+    learn, evaluate, cell_labels, lambda task: VisualGridworldEnv.ACTION_NAMES
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    runkit.add_dataclass_arguments(parser, GridworldTask, title="task")
-    runkit.add_dataclass_arguments(parser, AgentConfig, title="agent (paper defaults)")
-    runkit.add_run_arguments(parser)
-    return parser
+    return runkit.training_parser(__doc__, GridworldTask)
 
 
 def main(argv=None) -> dict:

@@ -4,6 +4,7 @@ The algorithm only; it knows nothing of MuJoCo, the environments or logging.
 """
 
 from learner.agent import NotFittedError, SaccadeTreeAgent
+from learner.anchor import Anchor, find_anchor
 from learner.codebook import Codebook
 from learner.config import AgentConfig
 from learner.events import Callback, EpisodeEvent, PhaseEvent, StepEvent
@@ -11,11 +12,13 @@ from learner.foa import FoaExtractor
 from learner.history import NULL, History
 from learner.qtable import QTable
 from learner.rlvc import RLVCAgent
-from learner.tree import HistoryTest, PresenceTest, SaccadeTest, SaccadeTree
+from learner.tree import AnchoredSaccadeTest, HistoryTest, PresenceTest, SaccadeTest, SaccadeTree
 
 __all__ = [
     "NULL",
     "AgentConfig",
+    "Anchor",
+    "AnchoredSaccadeTest",
     "Callback",
     "Codebook",
     "EpisodeEvent",
@@ -31,4 +34,5 @@ __all__ = [
     "SaccadeTree",
     "SaccadeTreeAgent",
     "StepEvent",
+    "find_anchor",
 ]

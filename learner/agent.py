@@ -14,11 +14,12 @@
 3. a **policy phase** (tree fixed, lines 15-20): ``max_episodes`` episodes of
    Q-learning (eq. 2).
 
-until a tree-update phase finds no aliased leaf and Q has settled (SPEC.md 3:
-extra policy phases are run, up to ``max_settle_phases``, until a phase changes
-no greedy action and its mean |Delta| is below ``settle_tolerance``), or
-``max_iterations``. The tree is then post-pruned. Calling :meth:`learn` again
-(on a changed environment, section III.D) keeps growing the same tree.
+until a tree-update phase finds no aliased leaf and Q has settled (extra policy
+phases are run, up to ``max_settle_phases``, until every (leaf, action) a
+tree-update phase tried has a mean |Delta| below ``settle_tolerance``;
+docs/algorithm.md, 'Learning'), or ``max_iterations``. The tree is then post-pruned.
+Calling :meth:`learn` again (on a changed environment, section III.D) keeps growing
+the same tree.
 """
 
 from __future__ import annotations
@@ -193,7 +194,7 @@ class SaccadeTreeAgent:
         return traversal, action
 
     def perception_cost(self) -> dict:
-        """Cost counters of the FOA extractor since the last reset (SPEC.md 5)."""
+        """The FOA extractor's cost counters since the last reset (docs/algorithm.md, 'Measures')."""
         self._require_fitted()
         extractor = self.extractor_
         return {
@@ -203,10 +204,11 @@ class SaccadeTreeAgent:
             "cache_hits": extractor.cache_hits,
             "words_read": extractor.words_read,
             "empty_fraction": extractor.empty_words / max(extractor.words_read, 1),
+            "anchors": extractor.n_anchors,
         }
 
     def summary(self) -> dict:
-        """States, depth, phases and convergence (SPEC.md 5)."""
+        """States, depth, phases and convergence (docs/algorithm.md, 'Measures')."""
         self._require_fitted()
         return {
             "method": self.method,
@@ -279,11 +281,10 @@ class SaccadeTreeAgent:
 
     @classmethod
     def from_dict(cls, data: dict) -> SaccadeTreeAgent:
-        from learner import methods
-
-        agent_class = methods.agent_class(data.get("method", "saccade-tree"))
-        if not issubclass(agent_class, cls):
-            raise ValueError(f"the model is a {data['method']!r} model, not {cls.method!r}")
+        method = data.get("method", "saccade-tree")
+        agent_class = next((kind for kind in _with_subclasses(cls) if kind.method == method), None)
+        if agent_class is None:
+            raise ValueError(f"the model is a {method!r} model, not {cls.method!r}")
         agent = agent_class(AgentConfig.from_dict(data["config"]))
         agent.image_shape_ = tuple(data["image_shape"])
         agent.action_names_ = tuple(data["action_names"])
@@ -386,6 +387,8 @@ class SaccadeTreeAgent:
             config.candidate_mode,
             config.history_depth,
             config.relative_step or None,
+            config.saccade_frame,
+            config.anchor_reach,
         )
         self._history = History(config.history_depth)
 
@@ -408,7 +411,8 @@ class SaccadeTreeAgent:
         A phase that finds no aliased leaf ends learning only once Q has settled:
         every (leaf, action) it tried has a mean TD error below
         ``settle_tolerance``. Until then (at most ``max_settle_phases`` times)
-        another policy phase runs and the check is repeated (SPEC.md 3).
+        another policy phase runs and the check is repeated: no aliasing is not yet a
+        learned policy (docs/algorithm.md, 'Learning').
         """
         config = self.config
         n_actions = self.q_table_.n_actions
@@ -430,7 +434,7 @@ class SaccadeTreeAgent:
                 return
             self.settle_rounds_ += 1
             # Q-learning is off-policy: settling explores with settle_epsilon so that rarely
-            # chosen actions of every state get their values too (SPEC.md 3).
+            # chosen actions of every state get their values too (docs/algorithm.md, 'Learning').
             _, stats = self._run_phase(env, POLICY, callback, epsilon=config.settle_epsilon)
         else:
             _, stats = self._run_phase(env, POLICY, callback)
@@ -600,3 +604,10 @@ class SaccadeTreeAgent:
             )
         )
         self.phase_index_ += 1
+
+
+def _with_subclasses(cls):
+    """``cls`` and every class derived from it (a saved model names its class's ``method``)."""
+    yield cls
+    for subclass in cls.__subclasses__():
+        yield from _with_subclasses(subclass)

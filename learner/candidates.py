@@ -1,4 +1,4 @@
-"""Candidate tests a leaf may split on (paper section II.D, III.B; SPEC.md 2).
+"""Candidate tests a leaf may split on (paper sections II.D, III.B; docs/algorithm.md, 'The tree').
 
 Each leaf owns ``q`` candidate saccades plus ``2n`` history candidates (the
 action and the state at lags ``1..n``). Saccades are drawn
@@ -8,6 +8,11 @@ action and the state at lags ``1..n``). Saccades are drawn
   image centre at the root): ``q`` directions evenly spaced, with a random
   phase, at distance ``step`` pixels, clipped into the image.
 
+With anchored saccades (``frame`` other than ``"image"``; paper section V,
+:mod:`learner.anchor`) the same draws are made in offsets from the anchor
+instead of pixels: within ``reach`` times half the image's width and height of
+it, the anchor itself (offset 0) standing for the image centre at the root.
+
 Every FOA along a root-to-leaf path is distinct (the paper's condition), and a
 test already on the path is never offered again.
 """
@@ -16,8 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from learner.anchor import SACCADE_FRAMES
 from learner.foa import valid_centre_ranges
-from learner.tree import HistoryTest, SaccadeTest
+from learner.tree import SACCADE_TESTS, AnchoredSaccadeTest, HistoryTest, SaccadeTest
 
 CANDIDATE_MODES = ("random", "relative")
 
@@ -34,12 +40,23 @@ class CandidateGenerator:
         mode: str = "random",
         history_depth: int = 0,
         step: int | None = None,
+        frame: str = "image",
+        reach: float = 0.5,
     ):
         if mode not in CANDIDATE_MODES:
             raise ValueError(f"candidate mode must be one of {CANDIDATE_MODES}, got {mode!r}")
         if int(n_saccades) != n_saccades or n_saccades < 0:
             raise ValueError(f"the number of candidate saccades must be >= 0, got {n_saccades!r}")
+        if frame not in SACCADE_FRAMES:
+            raise ValueError(f"saccade frame must be one of {SACCADE_FRAMES}, got {frame!r}")
+        self.frame = frame
+        # Where saccades may go: FOA centres in the image, or offsets from the anchor.
         self.xs, self.ys = valid_centre_ranges(width, height, radius)
+        if frame != "image":
+            if not 0 < reach <= 2:
+                raise ValueError(f"the anchor reach must be in (0, 2], got {reach!r}")
+            reach_x, reach_y = round(reach * width / 2), round(reach * height / 2)
+            self.xs, self.ys = range(-reach_x, reach_x + 1), range(-reach_y, reach_y + 1)
         self.width, self.height, self.radius = width, height, radius
         self.n_saccades = int(n_saccades)
         self.mode = mode
@@ -58,17 +75,29 @@ class CandidateGenerator:
     def draw(self, path_tests, rng: np.random.Generator) -> tuple:
         """Fresh candidates for a leaf whose root path holds ``path_tests`` (in order)."""
         used = set(path_tests)
-        saccades_on_path = [t for t in path_tests if isinstance(t, SaccadeTest)]
-        if self.mode == "random" or not saccades_on_path:
-            centre = None if self.mode == "random" else (self.width // 2, self.height // 2)
+        saccades_on_path = [t for t in path_tests if isinstance(t, SACCADE_TESTS)]
+        if self.mode == "random":
+            centre = None
+        elif not saccades_on_path:
+            centre = (self.width // 2, self.height // 2) if self.frame == "image" else (0, 0)
         else:
-            centre = (saccades_on_path[-1].x, saccades_on_path[-1].y)
+            centre = self._point(saccades_on_path[-1])
         saccades = self._relative(centre, used, rng) if centre else []
         saccades += self._random(self.n_saccades - len(saccades), used | set(saccades), rng)
         history = [t for t in self.history_candidates() if t not in used]
         return tuple(saccades + history)
 
-    def _relative(self, centre, used, rng) -> list[SaccadeTest]:
+    def _test(self, x: int, y: int):
+        """The saccade to pixel ``(x, y)``, or to offset ``(x, y)`` from the anchor."""
+        if self.frame == "image":
+            return SaccadeTest(x, y)
+        return AnchoredSaccadeTest(x, y, self.frame == "anchored-similarity")
+
+    @staticmethod
+    def _point(test) -> tuple[int, int]:
+        return (test.x, test.y) if isinstance(test, SaccadeTest) else (test.dx, test.dy)
+
+    def _relative(self, centre, used, rng) -> list:
         phase = rng.uniform(0, 2 * np.pi)
         found = []
         for k in range(self.n_saccades):
@@ -83,18 +112,18 @@ class CandidateGenerator:
                     round(centre[1] + self.step * np.sin(angle)), self.ys.start, self.ys.stop - 1
                 )
             )
-            test = SaccadeTest(x, y)
+            test = self._test(x, y)
             if test not in used and test not in found:
                 found.append(test)
         return found
 
-    def _random(self, count, used, rng) -> list[SaccadeTest]:
-        found: list[SaccadeTest] = []
+    def _random(self, count, used, rng) -> list:
+        found: list = []
         capacity = len(self.xs) * len(self.ys) - len(used)
         for _ in range(100 * max(count, 1)):
             if len(found) >= min(count, capacity):
                 break
-            test = SaccadeTest(
+            test = self._test(
                 int(rng.integers(self.xs.start, self.xs.stop)),
                 int(rng.integers(self.ys.start, self.ys.stop)),
             )

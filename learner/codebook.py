@@ -39,7 +39,7 @@ class Codebook:
     ----------
     n_codewords : int
         ``|T|``, the number of clusters. The word ``n_codewords`` itself is
-        reserved for ``EMPTY`` (no keypoint in the FOA, SPEC.md 1).
+        reserved for ``EMPTY`` (no keypoint in the FOA; trees test it like any other word).
     max_descriptors : int
         Descriptors are subsampled to at most this many before clustering.
     seed : int

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+from learner.anchor import SACCADE_FRAMES
 from learner.candidates import CANDIDATE_MODES
 from learner.foa import EXTRACTORS
 from learner.qtable import SELECTIONS
@@ -30,6 +31,15 @@ class AgentConfig:
     """``random`` FOAs, or ``relative`` to the end of the saccade that led to the leaf (section II.D)."""
     relative_step: int = 0
     """Distance in pixels of relative candidates from the last FOA; 0 means ``2 r``."""
+    saccade_frame: str = "image"
+    """Where saccades look: at fixed pixels of the image (``image``, the paper's section II.D),
+    or at an offset from the image's most salient point (``anchored``), the offset also turned
+    and scaled with that point's orientation and scale (``anchored-similarity``): the
+    coordinate frame "relative to a stable property" that section V proposes against the
+    image-locked frame's weak generalisation (docs/algorithm.md, 'Anchored saccades')."""
+    anchor_reach: float = 0.5
+    """Anchored candidates lie within this fraction of half the image's width (x) and height
+    (y) of the anchor (docs/algorithm.md, 'Anchored saccades'); ignored for ``image``."""
     history_depth: int = 0
     """``n`` of eq. 7: lags of previous actions and states offered as candidates (section III.B)."""
     learning_rate: float = 0.5
@@ -66,7 +76,7 @@ class AgentConfig:
     instead of the one with the largest variance reduction (eq. 6, the paper)."""
     settle_tolerance: float = 0.02
     """Q has settled when, in a tree-update phase, every (leaf, action) tried has a mean
-    |Delta| below this (SPEC.md 3: no aliasing is not yet a learned policy)."""
+    |Delta| below this (no aliasing is not yet a learned policy: docs/algorithm.md, 'Learning')."""
     settle_epsilon: float = 0.5
     """Exploration rate of those settling policy phases (epsilon-greedy selection): Q-learning is
     off-policy, so exploring widely there gives every action of every state its value."""
@@ -117,6 +127,15 @@ class AgentConfig:
         if self.candidate_mode not in CANDIDATE_MODES:
             raise ValueError(
                 f"candidate_mode must be one of {CANDIDATE_MODES}, got {self.candidate_mode!r}"
+            )
+        if self.saccade_frame not in SACCADE_FRAMES:
+            raise ValueError(
+                f"saccade_frame must be one of {SACCADE_FRAMES}, got {self.saccade_frame!r}"
+            )
+        if not 0 < self.anchor_reach <= 2:
+            raise ValueError(
+                f"anchor_reach must be a fraction of half the image size in (0, 2], "
+                f"got {self.anchor_reach!r}"
             )
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")

@@ -1,4 +1,4 @@
-"""Greedy evaluation of a learned agent (SPEC.md 5).
+"""Greedy evaluation of a learned agent (docs/algorithm.md, 'Measures').
 
 Works with any Gymnasium environment; the gridworld measure of policy
 optimality also uses the environment's ``free_cells()``, ``cell_image()`` and
@@ -50,11 +50,12 @@ def greedy_rollout(agent, env, reset_options=None, seed=None, max_steps=200) -> 
 def policy_optimality(agent, env, max_steps=100) -> dict:
     """Fraction of decisions on a shortest path, in the gridworld.
 
-    ``static``: each free non-goal cell's greedy action with no history (SPEC.md 5's
-    main measure). ``rollout_after_first`` and ``rollout_first``: greedy rollouts
-    from every start, scoring the decisions after the first and the first
-    decisions apart (where history matters, the first decision cannot tell aliased
-    cells apart). ``mean_return`` and ``success_rate`` are those rollouts' figures.
+    ``static``: each free non-goal cell's greedy action with no history (the main
+    measure, docs/algorithm.md, 'Measures'). ``rollout_after_first`` and
+    ``rollout_first``: greedy rollouts from every start, scoring the decisions after
+    the first and the first decisions apart (where history matters, the first
+    decision cannot tell aliased cells apart). ``mean_return`` and ``success_rate``
+    are those rollouts' figures.
     """
     grid = env.unwrapped
     cells = grid.free_cells()

@@ -63,7 +63,7 @@ class EpisodeEvent:
 
 @dataclass(frozen=True)
 class PhaseEvent:
-    """The end of a phase, with the measures of SPEC.md section 5."""
+    """The end of a phase, with its measures (docs/algorithm.md, 'Measures')."""
 
     time_ns: int
     phase: int

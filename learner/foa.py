@@ -1,4 +1,4 @@
-"""The word at a focus of attention (paper eq. 1, SPEC.md 1).
+"""The word at a focus of attention (paper eq. 1; choices in docs/algorithm.md, 'Perception').
 
 A FOA is a circle of radius ``r`` centred at pixel ``(x, y)`` (x right, y
 down). Its word is computed **locally**: the FOA is cropped with the margin SIFT
@@ -16,6 +16,8 @@ word is ``EMPTY`` (``n_codewords``). The e-puck's default is the third word,
   spread of the FOA disc, never EMPTY), for renders where keypoints are scarce.
 
 The cost is O(pi r^2) pixels per FOA, never a full-image pass (section IV).
+Anchored saccades add one anchor per image (:mod:`learner.anchor`: a saliency map
+on a sparse sample of the pixels), counted in the same counters.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from collections import OrderedDict
 import cv2
 import numpy as np
 
+from learner.anchor import Anchor, find_anchor
 from learner.codebook import Codebook, to_gray
 from learner.colour import ColourCodebook
 
@@ -116,13 +119,15 @@ class FoaExtractor:
 
     def reset_counters(self) -> None:
         """Zero the counters (extractions run, pixels processed, seconds, cache hits, words
-        read and how many of them were EMPTY)."""
+        read and how many of them were EMPTY, anchors found). Pixels and seconds include
+        the anchors'."""
         self.n_extractions = 0
         self.pixels_processed = 0
         self.seconds = 0.0
         self.cache_hits = 0
         self.words_read = 0
         self.empty_words = 0
+        self.n_anchors = 0
 
     @staticmethod
     def image_key(image: np.ndarray) -> tuple:
@@ -161,6 +166,23 @@ class FoaExtractor:
                 self._remember((key, x, y), word)
         self.empty_words += word == self.codebook.empty
         return word
+
+    def anchor(self, image: np.ndarray, similarity: bool = False, key: tuple | None = None) -> Anchor:
+        """The salient anchor of ``image`` (:func:`learner.anchor.find_anchor`), its pixels and
+        seconds counted in the cost counters."""
+        if self.cache_size and key is not None:
+            cached = self._cache.get((key, "anchor", similarity))
+            if cached is not None:
+                self.cache_hits += 1
+                return cached
+        started = time.perf_counter()
+        anchor = find_anchor(image, similarity)
+        self.seconds += time.perf_counter() - started
+        self.n_anchors += 1
+        self.pixels_processed += anchor.pixels
+        if self.cache_size and key is not None:
+            self._remember((key, "anchor", similarity), anchor)
+        return anchor
 
     def bag_of_words(self, image: np.ndarray, key: tuple | None = None) -> frozenset[int]:
         """Every codeword that occurs anywhere in ``image``: a full-image SIFT pass.

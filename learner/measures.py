@@ -74,13 +74,15 @@ def agent_state_reduction_index(agent, classes: Sequence[Sequence[np.ndarray]]) 
 
 
 def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
-    """What one greedy decision costs to perceive, with the word cache off (SPEC.md 5).
+    """What one greedy decision costs to perceive, word cache off (docs/algorithm.md, 'Measures').
 
     Each image is decided once after ``agent.begin_episode()``; the FOA
     extractor's cache is disabled meanwhile (and restored), so every FOA, or
     RLVC's full-image pass, is really computed. Returns the means per decision
     of ``pixels`` processed by SIFT, ``extractions`` (FOAs or full passes),
-    ``seconds`` of SIFT and quantisation, and ``wall_seconds`` of the whole decision.
+    ``anchors`` found (anchored saccades, :mod:`learner.anchor`; their pixels and
+    seconds are in ``pixels`` and ``seconds``), ``seconds`` of SIFT and quantisation,
+    and ``wall_seconds`` of the whole decision.
     """
     if len(images) == 0:
         raise ValueError("perception_cost_per_decision needs at least one image, got none")
@@ -93,6 +95,7 @@ def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
         extractor.cache_hits,
         extractor.words_read,
         extractor.empty_words,
+        extractor.n_anchors,
     )
     extractor.cache_size = 0
     extractor.reset_counters()
@@ -105,6 +108,7 @@ def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
         cost = {
             "pixels": extractor.pixels_processed / len(images),
             "extractions": extractor.n_extractions / len(images),
+            "anchors": extractor.n_anchors / len(images),
             "seconds": extractor.seconds / len(images),
             "wall_seconds": wall / len(images),
         }
@@ -117,5 +121,6 @@ def perception_cost_per_decision(agent, images: Sequence[np.ndarray]) -> dict:
             extractor.cache_hits,
             extractor.words_read,
             extractor.empty_words,
+            extractor.n_anchors,
         ) = saved
     return cost

@@ -68,8 +68,8 @@ def largest_mean_delta(memory: LeafMemory, n_actions: int) -> float:
     """``max_a |mean Delta|`` over the actions tried at a leaf.
 
     With the tree and Q fixed, a mean TD error away from zero says Q itself is
-    still off for that state and action, aliasing or not (SPEC.md 3: "no
-    aliasing is not the same as a learned policy").
+    still off for that state and action, aliasing or not: no aliasing is not yet
+    a learned policy (docs/algorithm.md, 'Learning').
     """
     actions, deltas = memory.actions, memory.deltas
     means = [abs(deltas[actions == a].mean()) for a in range(n_actions) if np.any(actions == a)]

@@ -2,14 +2,17 @@
 
 A :class:`Percept` answers the tests of the tree (``test.read(percept)``) and
 memoises every word it reads, so that traversal and memory gathering at the
-same decision never look twice at the same FOA.
+same decision never look twice at the same FOA. Anchored saccades
+(:class:`learner.tree.AnchoredSaccadeTest`) share one anchor per image, found on
+the first such test and counted once in the extractor's cost counters.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from learner.foa import FoaExtractor
+from learner.anchor import Anchor
+from learner.foa import FoaExtractor, valid_centre_ranges
 from learner.history import History
 
 
@@ -23,6 +26,7 @@ class Percept:
         self._words: dict[tuple[int, int], int] = {}
         self._key: tuple | None = None
         self._bag: frozenset[int] | None = None
+        self._anchors: dict[bool, Anchor] = {}
 
     @property
     def key(self) -> tuple | None:
@@ -37,6 +41,20 @@ class Percept:
             word = self.extractor.word(self.image, x, y, self.key)
             self._words[(x, y)] = word
         return word
+
+    def anchor(self, similarity: bool = False) -> Anchor:
+        """The image's salient anchor (with its scale and orientation when ``similarity``)."""
+        anchor = self._anchors.get(similarity)
+        if anchor is None:
+            anchor = self._anchors[similarity] = self.extractor.anchor(
+                self.image, similarity, self.key
+            )
+        return anchor
+
+    def anchored_centre(self, dx: int, dy: int, similarity: bool = False) -> tuple[int, int]:
+        """The FOA centre at offset ``(dx, dy)`` from the anchor, kept inside the image."""
+        xs, ys = valid_centre_ranges(self.image.shape[1], self.image.shape[0], self.extractor.radius)
+        return self.anchor(similarity).place(dx, dy, xs, ys)
 
     def bag_of_words(self) -> frozenset[int]:
         """Every codeword anywhere in the image (RLVC's full-image pass; Saccade-Tree never calls it)."""

@@ -1,4 +1,4 @@
-"""Post-pruning (end of Table I, section II.B; SPEC.md 3).
+"""Post-pruning (end of Table I, section II.B; docs/algorithm.md, 'Pruning').
 
 Two rules, applied bottom-up, neither of which changes the greedy action of any
 state the agent still meets:

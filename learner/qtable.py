@@ -60,7 +60,7 @@ class QTable:
         raise ValueError(f"selection must be one of {SELECTIONS}, got {selection!r}")
 
     def inherit(self, parent: int, children) -> None:
-        """New leaves start from their parent's row (SPEC.md 3, refinement)."""
+        """New leaves start from their parent's row (docs/algorithm.md, 'Learning')."""
         source = self.row(parent).copy()
         for child in children:
             self.rows[child] = source.copy()

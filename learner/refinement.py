@@ -7,7 +7,7 @@ For an aliased leaf, every candidate test ``p`` and action ``a`` is scored by
 where ``L_a`` are the TD errors of the leaf's items with action ``a`` and
 ``L_{a,p,c}`` those among them whose candidate ``p`` read the value ``c``. The
 paper's second line of eq. 6 ("argmax of the weighted sum") is a typo: the
-split maximises the reduction (SPEC.md 3). The leaf is split on ``p*`` only
+split maximises the reduction (docs/algorithm.md, 'Learning'). The leaf is split on ``p*`` only
 when the best gain exceeds ``min_gain``.
 """
 

@@ -1,4 +1,4 @@
-"""The RLVC baseline (Jodogne and Piater; paper section I and Fig. 7a; SPEC.md 5).
+"""The RLVC baseline (Jodogne and Piater; paper section I and Fig. 7a; docs/algorithm.md, 'RLVC').
 
 Reinforcement Learning of Visual Classes tests "does codeword ``w`` occur
 anywhere in the image", which needs a full-image SIFT pass per decision, and

@@ -5,7 +5,7 @@ other hashable entry of ``info`` named by ``state_key``) and never looks at
 the image. Its states are the positions, one Q row each, learned by eq. 2
 with the same :class:`learner.qtable.QTable` and epsilon-greedy selection as
 Saccade-Tree, so that the two differ only in where their states come from
-(SPEC.md 5, baselines).
+(docs/algorithm.md, 'Tabular Q-learning').
 """
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
-"""The Saccade-Tree (paper section II.B, SPEC.md 2).
+"""The Saccade-Tree (paper section II.B; choices in docs/algorithm.md, 'The tree').
 
 An internal node holds one test and a child per value observed at it:
 
 - :class:`SaccadeTest`: look at the FOA centred at ``(x, y)``; the value is the
   word there, ``0..|T|`` with ``|T|`` meaning EMPTY;
+- :class:`AnchoredSaccadeTest` (section V's proposal): the same, at an offset
+  ``(dx, dy)`` from the image's salient anchor (:mod:`learner.anchor`);
 - :class:`HistoryTest` (section III.B): the action taken ``lag`` steps ago, or
   the state reached ``lag`` steps ago, ``NULL`` before the episode start. A
   state test's children are keyed by node ids: its value is "the child node
@@ -12,7 +14,8 @@ An internal node holds one test and a child per value observed at it:
 - :class:`PresenceTest` (the RLVC baseline): does word ``w`` occur anywhere in
   the image (1) or not (0).
 
-Traversal from the root gives the leaf (the state) and the scanpath. A value
+Traversal from the root gives the leaf (the state) and the scanpath: the FOA
+centres where the saccades really looked, in pixels. A value
 never seen at a node during training goes to that node's most-visited child.
 Node ids are stable (a split keeps the leaf's id on the new internal node);
 leaves are numbered in level order for the SRI of eq. 9.
@@ -35,11 +38,45 @@ class SaccadeTest:
 
     kind = "saccade"
 
+    def foa(self, percept) -> tuple[int, int]:
+        """The FOA centre in ``percept``'s image: always ``(x, y)``."""
+        return self.x, self.y
+
     def read(self, percept) -> int:
         return percept.word(self.x, self.y)
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "x": self.x, "y": self.y}
+
+
+@dataclass(frozen=True)
+class AnchoredSaccadeTest:
+    """Saccade to the FOA at offset ``(dx, dy)`` from the image's anchor and read its word.
+
+    The FOA centre is ``anchor + (dx, dy)``, or with ``similarity`` the offset turned
+    and scaled with the anchor's orientation and scale (:meth:`learner.anchor.Anchor.place`),
+    clipped to the centres that keep the FOA inside the image.
+    """
+
+    dx: int
+    dy: int
+    similarity: bool = False
+
+    kind = "anchored"
+
+    def foa(self, percept) -> tuple[int, int]:
+        """The FOA centre in ``percept``'s image, in pixels."""
+        return percept.anchored_centre(self.dx, self.dy, self.similarity)
+
+    def read(self, percept) -> int:
+        return percept.word(*self.foa(percept))
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "dx": self.dx, "dy": self.dy, "similarity": self.similarity}
+
+
+SACCADE_TESTS = (SaccadeTest, AnchoredSaccadeTest)
+"""The tests that look at a FOA (and so belong to the scanpath)."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +122,8 @@ def test_from_dict(data: dict):
     kind = data.get("kind")
     if kind == "saccade":
         return SaccadeTest(int(data["x"]), int(data["y"]))
+    if kind == "anchored":
+        return AnchoredSaccadeTest(int(data["dx"]), int(data["dy"]), bool(data["similarity"]))
     if kind == "history":
         return HistoryTest(int(data["lag"]), str(data["of"]))
     if kind == "presence":
@@ -153,7 +192,7 @@ class SaccadeTree:
         return sum(1 for node in self.nodes.values() if node.is_leaf)
 
     def average_depth(self) -> float:
-        """Mean depth of the leaves (SPEC.md 5)."""
+        """Mean depth of the leaves: the paper's "average of depths of all leaves" (III.E)."""
         depths = [node.depth for node in self.nodes.values() if node.is_leaf]
         return sum(depths) / len(depths)
 
@@ -207,8 +246,8 @@ class SaccadeTree:
         scanpath, words, visited = [], [], [node.id]
         while not node.is_leaf:
             value = node.test.read(percept)
-            if isinstance(node.test, SaccadeTest):
-                scanpath.append((node.test.x, node.test.y))
+            if isinstance(node.test, SACCADE_TESTS):
+                scanpath.append(node.test.foa(percept))
                 words.append(value)
             key = self.child_key(node, value)
             if count:

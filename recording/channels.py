@@ -7,7 +7,7 @@ script and the shipped Foxglove layout (``assets/foxglove_layout.json``) agree;
 Foxglove-typed channels (protobuf, from ``foxglove-sdk``):
 
 - :data:`IMAGE_TOPIC` ``foxglove.CompressedImage``: the image each decision was made on (JPEG).
-- :data:`FOA_TOPIC` ``foxglove.ImageAnnotations``: the scanpath over that image (SPEC.md 2).
+- :data:`FOA_TOPIC` ``foxglove.ImageAnnotations``: the scanpath (the decision's FOAs in order) over that image.
 - :data:`TF_TOPIC` ``foxglove.FrameTransform``: the robot's pose, ``world`` -> ``epuck``.
 - :data:`ARENA_TOPIC` ``foxglove.SceneUpdate``: the arena's walls and boxes, and the robot body.
 
@@ -40,11 +40,11 @@ RECORDING_METADATA = "recording"
 
 #: Foxglove image annotations put the origin at the top-left *corner* of the
 #: top-left pixel, so the centre of pixel ``(x, y)`` is ``(x + 0.5, y + 0.5)``.
-#: FOA centres are pixel indices (SPEC.md 1), hence this offset on
+#: FOA centres are pixel indices (docs/algorithm.md, 'Perception'), hence this offset on
 #: ``/camera/foa`` positions.
 PIXEL_CENTRE_OFFSET = 0.5
 
-#: Text shown on ``/camera/foa`` for the word ``n_codewords`` (no keypoint in the FOA, SPEC.md 1).
+#: Text shown on ``/camera/foa`` for the word ``n_codewords`` (no keypoint in the FOA).
 EMPTY_LABEL = "EMPTY"
 
 _INTEGER = {"type": "integer"}
@@ -114,7 +114,7 @@ JSON_SCHEMAS: dict[str, dict] = {
             "n_splits": _INTEGER,
             "greedy_success": _NULLABLE_NUMBER,
         },
-        "The end of a phase with the measures of SPEC.md 5 (learner.events.PhaseEvent).",
+        "The end of a phase with its measures (learner.events.PhaseEvent; docs/algorithm.md, 'Measures').",
     ),
     IR_TOPIC: _object_schema(
         "saccade_tree.InfraredProximity",

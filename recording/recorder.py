@@ -13,9 +13,12 @@ step's numbers up exactly.
 
 Cost: JPEG encoding is most of a step's logging cost, so images are encoded
 and logged by one background thread (OpenCV releases the GIL while encoding)
-while the learner goes on; everything else is logged at once. Chunks are LZ4-
-compressed: the images are JPEG already, and zstd would spend more time to
-gain little. ``benchmarks/recording_overhead.py`` measures the cost.
+while the learner goes on; everything else is logged at once. Chunks are zstd-
+compressed, without zstd worker threads: a chunk holding
+only an episode's end (~120 B of JSON) still shrinks, where LZ4's frame overhead
+made it grow (``pymcap-cli doctor``: CHUNK_COMPRESSION_INEFFICIENT); the JPEG
+images barely compress either way. ``benchmarks/recording_overhead.py``
+measures the cost.
 
 Robustness: the writer is flushed (the pending images logged, the open chunk
 finished and written to the file) at every episode end and phase end, so a run
@@ -92,11 +95,9 @@ from recording.channels import (
     WORLD_FRAME,
 )
 
-#: e-puck body (NOTES.md, GCtronic data): a cylinder of radius 0.037 m and height 0.045 m.
-EPUCK_RADIUS = 0.037
-EPUCK_HEIGHT = 0.045
-
-ARENA_SHAPES = ("box", "plane")
+ARENA_SHAPES = ("box", "plane", "cylinder")
+#: Frames an arena entity may be placed in: fixed in the world, or moving with the robot.
+ARENA_FRAMES = (WORLD_FRAME, ROBOT_FRAME)
 _ARENA_KEYS = ("name", "shape", "position", "size", "yaw", "rgba")
 #: A plane is drawn as a box this thin (m) so that it is visible from both sides.
 _PLANE_THICKNESS = 0.001
@@ -108,7 +109,6 @@ _FOA_COLOR = Color(r=1.0, g=0.85, b=0.0, a=1.0)
 _SCANPATH_COLOR = Color(r=0.0, g=0.9, b=1.0, a=1.0)
 _TEXT_COLOR = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _TEXT_BACKGROUND = Color(r=0.0, g=0.0, b=0.0, a=0.6)
-_ROBOT_COLOR = Color(r=0.85, g=0.85, b=0.85, a=1.0)
 
 
 class McapRecorder(Callback):
@@ -128,17 +128,21 @@ class McapRecorder(Callback):
         ``0`` records no decision at all (metrics only). Episode ends, tree
         snapshots and phase metrics are always recorded.
     arena : list of dict, optional
-        Static scene for the 3D panel, each
-        ``{"name", "shape": "box" | "plane", "position": [x, y, z],
+        Scene for the 3D panel, each
+        ``{"name", "shape": "box" | "plane" | "cylinder", "position": [x, y, z],
         "size": [sx, sy, sz] (full extents, m), "yaw": rad, "rgba": [r, g, b, a]}``
-        in the ``world`` frame. Logged on ``/arena`` at the first recorded
-        step of every recorded episode, so that it is there after any seek.
+        and optionally ``"frame": "world" | "epuck"`` (default ``"world"``), such as
+        ``sim.arena.arena_description()``. Entities in the ``epuck`` frame (the
+        robot's body: its size comes from here) move with the robot's pose on
+        ``/tf`` and are drawn only in episodes whose steps carry a pose. Logged on
+        ``/arena`` at the first recorded step of every recorded episode, so that it
+        is there after any seek.
     action_names : sequence of str, optional
         Names of the actions by index, stored in the ``"recording"`` metadata
         record and used on ``/agent/step`` when a step event has no name.
     n_codewords : int, optional
         ``|T|``, to show the word ``n_codewords`` as ``EMPTY`` on ``/camera/foa``
-        (SPEC.md 1). Defaults to ``config["n_codewords"]`` when present;
+        (no keypoint in the FOA). Defaults to ``config["n_codewords"]`` when present;
         without either, words are shown as their numbers only.
     jpeg_quality : int, default 80
         JPEG quality (1-100) of ``/camera/image``.
@@ -212,7 +216,11 @@ class McapRecorder(Callback):
             self.path,
             allow_overwrite=allow_overwrite,
             context=self._context,
-            writer_options=MCAPWriteOptions(compression=MCAPCompression.Lz4),
+            # zstd: even the tiny chunks of the per-episode flushes shrink (LZ4 made
+            # them grow); compression_threads=0: no worker threads beside the learner.
+            writer_options=MCAPWriteOptions(
+                compression=MCAPCompression.Zstd, compression_threads=0
+            ),
         )
         try:
             context = self._context
@@ -399,7 +407,7 @@ class McapRecorder(Callback):
         self._log_json(TREE_TOPIC, to_jsonable(tree), int(time_ns))
 
     def on_phase_end(self, event: PhaseEvent) -> None:
-        """Log the phase's measures (SPEC.md 5), then flush."""
+        """Log the phase's measures (docs/algorithm.md, 'Measures'), then flush."""
         self._check_open()
         self._log_json(
             PHASE_TOPIC,
@@ -486,28 +494,11 @@ class McapRecorder(Callback):
         return ImageAnnotations(timestamp=stamp, circles=circles, points=[scanpath], texts=texts)
 
     def _log_scene(self, time_ns: int, stamp: Timestamp, with_robot: bool) -> None:
-        entities = [_arena_entity(entity, stamp) for entity in self.arena]
-        if with_robot:
-            entities.append(
-                SceneEntity(
-                    timestamp=stamp,
-                    frame_id=ROBOT_FRAME,
-                    id="epuck",
-                    frame_locked=True,  # moves with the epuck frame of /tf
-                    cylinders=[
-                        CylinderPrimitive(
-                            pose=Pose(
-                                position=Vector3(x=0.0, y=0.0, z=EPUCK_HEIGHT / 2),
-                                orientation=_yaw_quaternion(0.0),
-                            ),
-                            size=Vector3(x=2 * EPUCK_RADIUS, y=2 * EPUCK_RADIUS, z=EPUCK_HEIGHT),
-                            bottom_scale=1.0,
-                            top_scale=1.0,
-                            color=_ROBOT_COLOR,
-                        )
-                    ],
-                )
-            )
+        entities = [
+            _arena_entity(entity, stamp)
+            for entity in self.arena
+            if with_robot or entity["frame"] == WORLD_FRAME
+        ]
         if entities:
             self._scene.log(SceneUpdate(entities=entities), log_time=time_ns)
 
@@ -532,7 +523,7 @@ def _timestamp(time_ns: int) -> Timestamp:
 
 
 def _yaw_quaternion(yaw: float) -> Quaternion:
-    # A rotation about z; w is passed explicitly (Quaternion defaults to w = 0, NOTES.md).
+    # A rotation about z; w is passed explicitly (Quaternion defaults to w = 0, docs/foxglove.md).
     return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
 
 
@@ -565,8 +556,13 @@ def _validated_arena_entity(entity: Any, index: int) -> dict:
         raise ValueError(f"arena[{index}]['size'] must be full extents >= 0 (m), got {size!r}")
     if entity["shape"] == "plane":
         size[2] = max(size[2], _PLANE_THICKNESS)
+    frame = entity.get("frame", WORLD_FRAME)
+    if frame not in ARENA_FRAMES:
+        raise ValueError(f"arena[{index}]['frame'] must be one of {ARENA_FRAMES}, got {frame!r}")
     return {
         "name": str(entity["name"]),
+        "shape": entity["shape"],
+        "frame": frame,
         "position": [float(v) for v in entity["position"]],
         "size": size,
         "yaw": float(entity["yaw"]),
@@ -578,19 +574,25 @@ def _arena_entity(entity: dict, stamp: Timestamp) -> SceneEntity:
     x, y, z = entity["position"]
     size_x, size_y, size_z = entity["size"]
     r, g, b, a = entity["rgba"]
+    pose = Pose(position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(entity["yaw"]))
+    size = Vector3(x=size_x, y=size_y, z=size_z)
+    color = Color(r=r, g=g, b=b, a=a)
+    if entity["shape"] == "cylinder":
+        shapes = {
+            "cylinders": [
+                CylinderPrimitive(
+                    pose=pose, size=size, bottom_scale=1.0, top_scale=1.0, color=color
+                )
+            ]
+        }
+    else:
+        shapes = {"cubes": [CubePrimitive(pose=pose, size=size, color=color)]}
     return SceneEntity(
         timestamp=stamp,
-        frame_id=WORLD_FRAME,
+        frame_id=entity["frame"],
         id=entity["name"],
-        cubes=[
-            CubePrimitive(
-                pose=Pose(
-                    position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(entity["yaw"])
-                ),
-                size=Vector3(x=size_x, y=size_y, z=size_z),
-                color=Color(r=r, g=g, b=b, a=a),
-            )
-        ],
+        frame_locked=entity["frame"] != WORLD_FRAME,  # moves with its frame on /tf
+        **shapes,
     )
 
 

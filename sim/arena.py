@@ -2,8 +2,8 @@
 
 Paper section III.E and Fig. 8: a square room whose walls and floor are "carpeted with
 natural scenes", an obstacle in the middle and a goal box in a corner, "the obstacle and
-the goal have different heights and then infrared sensors return different values"
-(SPEC.md section 4). Here:
+the goal have different heights and then infrared sensors return different values".
+Here (docs/epuck.md, "The arena"):
 
 - interior 0.7 m x 0.7 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
   each carrying one photo (``assets/textures/wall_*.png``, a 2:1 crop shown on a
@@ -25,8 +25,13 @@ with a 37 deg vertical field, sees 0.2 m up at 0.5 m).
 The robot, ``assets/epuck.xml``, is attached at a free-joint attachment frame, so its
 elements carry the ``epuck/`` scope (``epuck/ps0``, ``epuck/epuck_camera``). The arena
 holds the ``home`` keyframe, the simulation options (4 ms steps, ``implicitfast``,
-elliptic cones) and the render settings measured in NOTES.md (320x240 offscreen
-buffer, no shadows, no multisampling).
+elliptic cones) and the render settings that keep software rendering fast (320x240
+offscreen buffer, no shadows, no multisampling; docs/epuck.md, "The arena").
+
+The model files are found next to the code: ``sim/assets/`` in an installed copy (the
+wheel ships the top-level ``assets/`` folder as the package data ``sim.assets``, see
+pyproject.toml), ``assets/`` beside ``sim/`` in a source checkout; never from the
+working directory.
 """
 
 from __future__ import annotations
@@ -37,11 +42,26 @@ from pathlib import Path
 
 from sim.rendering import import_mujoco
 
-ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
+
+def _assets_dir() -> Path:
+    """The folder holding ``epuck.xml`` and ``textures/``: installed copy first, then checkout."""
+    package = Path(__file__).resolve().parent
+    installed, checkout = package / "assets", package.parent / "assets"
+    return installed if (installed / "epuck.xml").is_file() else checkout
+
+
+ASSETS_DIR = _assets_dir()
 ROBOT_XML = ASSETS_DIR / "epuck.xml"
 TEXTURE_DIR = ASSETS_DIR / "textures"
+
 ROBOT_PREFIX = "epuck"
 """Scope of the attached robot's names: ``epuck/ps0``, ``epuck/chassis``, ..."""
+ROBOT_BODY_RADIUS = 0.037
+"""Radius (m) of the robot's body cylinder, ``chassis_collision`` in ``epuck.xml``."""
+ROBOT_BODY_HEIGHT = 0.045
+"""Height (m) of that cylinder (tests/test_epuck_assets.py checks both against the file)."""
+ROBOT_RGBA = (0.78, 0.8, 0.82, 1.0)
+"""Colour of the robot's shell (``body_shell`` in ``epuck.xml``)."""
 
 ARENA_SIZE = 0.7
 """Side of the square interior (m)."""
@@ -174,20 +194,26 @@ def _posters() -> tuple[ArenaObject, ...]:
 
 
 def arena_description() -> list[dict]:
-    """Describe the static arena for drawing it elsewhere (e.g. Foxglove's 3D panel).
+    """The arena and the robot's body, for drawing them elsewhere (e.g. Foxglove's 3D panel).
 
     Returns
     -------
     list of dict
-        One dict per object with ``name``, ``shape`` (``"box"`` or ``"plane"``),
-        ``position`` ``[x, y, z]`` of the centre (m), ``size`` full extents
-        ``[sx, sy, sz]`` (m; 0 height for the floor plane), ``yaw`` (rad, about +z) and
-        ``rgba`` (textured objects report white). Plain Python floats, JSON-ready.
+        One dict per static object, then one for the robot's body, each with ``name``,
+        ``shape`` (``"box"``, ``"plane"`` or ``"cylinder"``), ``frame``, ``position``
+        ``[x, y, z]`` of the centre (m), ``size`` full extents ``[sx, sy, sz]`` (m; 0
+        height for the floor plane), ``yaw`` (rad, about +z) and ``rgba`` (textured
+        objects report white). The static objects are in the ``"world"`` frame; the
+        robot, named and framed ``ROBOT_PREFIX`` (``"epuck"``), is a cylinder of radius
+        ``ROBOT_BODY_RADIUS`` and height ``ROBOT_BODY_HEIGHT`` placed in the robot's own
+        frame (origin on the floor under the axle centre, x forward), which moves with
+        the robot. Plain Python floats, JSON-ready.
     """
-    return [
+    static = [
         {
             "name": item.name,
             "shape": item.shape,
+            "frame": "world",
             "position": [float(value) for value in item.position],
             "size": [float(value) for value in item.size],
             "yaw": float(item.yaw),
@@ -195,6 +221,17 @@ def arena_description() -> list[dict]:
         }
         for item in arena_objects()
     ]
+    diameter = 2 * ROBOT_BODY_RADIUS
+    robot = {
+        "name": ROBOT_PREFIX,
+        "shape": "cylinder",
+        "frame": ROBOT_PREFIX,
+        "position": [0.0, 0.0, ROBOT_BODY_HEIGHT / 2],
+        "size": [diameter, diameter, ROBOT_BODY_HEIGHT],
+        "yaw": 0.0,
+        "rgba": list(ROBOT_RGBA),
+    }
+    return [*static, robot]
 
 
 def _yaw_quaternion(yaw: float) -> list[float]:

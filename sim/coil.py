@@ -2,7 +2,7 @@
 
 The paper's gridworld (section III.A) carpets cells with COIL-100 objects and
 its recognition task (section III.C) classifies all 100 of them. COIL-100
-cannot be downloaded on this project's machines (SPEC.md section 6); users who
+cannot be downloaded on this project's machines (docs/image_sources.md); users who
 have it point :func:`load_coil` at its folder, and everyone else uses the
 generated stand-in of :mod:`sim.objects`. Results must say which one they used.
 

@@ -1,4 +1,4 @@
-"""e-puck visual servoing in MuJoCo (paper section III.E, Fig. 8; SPEC.md section 4)."""
+"""e-puck visual servoing in MuJoCo (paper section III.E, Fig. 8; docs/epuck.md)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from sim.arena import (
     CAMERA_HEIGHT,
     CAMERA_WIDTH,
     OVERHEAD_CAMERA,
+    ROBOT_BODY_RADIUS,
     ROBOT_CAMERA,
     ROBOT_PREFIX,
     arena_objects,
@@ -29,8 +30,6 @@ WHEEL_RADIUS = 0.02
 """Wheel radius (m), Webots E-puck PROTO."""
 AXLE_LENGTH = 0.052
 """Distance between the wheel centres (m), Webots E-puck PROTO."""
-BODY_RADIUS = 0.037
-"""Radius of the body cylinder (m)."""
 MAX_WHEEL_SPEED = 6.28
 """Top wheel speed (rad/s), 1000 motor steps/s: 0.1256 m/s at the rim."""
 
@@ -42,7 +41,8 @@ IR_SENSOR_NAMES = MAIN_RING + TOP_RING
 """Order of the readings in the ``"ir"`` observation."""
 IR_RANGE = 0.07
 """Readings are distances (m) clipped to this useful range; a ray that hits nothing
-within it reads ``IR_RANGE`` (the e-puck's IR range, NOTES.md)."""
+within it reads ``IR_RANGE`` (the e-puck's IR range: the Webots lookup table ends at
+0.07 m, assets/README.md)."""
 CONTACT_SENSORS = ("ps0", "ps1", "ps6", "ps7")
 """Main-ring sensors that end a forward move: the four that look ahead (17 and 46 deg either
 side). A hit is what lies ahead; they sense every graze of a corner before the body touches
@@ -66,7 +66,6 @@ speeds below 0.03 rad/s) whenever it is observed."""
 START_CLEARANCE = 0.05
 """Least gap (m) between the robot's body and any wall, the obstacle or the goal at
 the start of an episode."""
-RECOMMENDED_MAX_EPISODE_STEPS = 100
 
 
 def _yaw_of(quaternion: np.ndarray) -> float:
@@ -143,8 +142,9 @@ class EpuckServoEnv(gymnasium.Env):
     Episode End
         Terminated when a hit is sensed (goal, obstacle or wall); the robot stops
         where it sensed it, 10-35 mm from the object. Truncation is left to the
-        ``TimeLimit`` wrapper: register with ``max_episode_steps``
-        (``RECOMMENDED_MAX_EPISODE_STEPS`` = 100).
+        ``TimeLimit`` wrapper: ``SaccadeTree/EpuckServo-v0`` is registered with
+        ``max_episode_steps=40`` and the project's task settings (0.08 m forward steps,
+        ``step_reward=-0.01``; sim/registration.py).
 
     Info
         ``pose``: ``np.array([x, y, yaw])`` (m, m, rad); ``ir``: the readings of the
@@ -334,10 +334,10 @@ class EpuckServoEnv(gymnasium.Env):
         """Gap (m) between the body at (x, y) and the nearest wall, obstacle or goal."""
         to_walls = ARENA_SIZE / 2 - max(abs(x), abs(y))
         to_boxes = min(_box_gap(x, y, centre, size) for centre, size in self._boxes)
-        return min(to_walls, to_boxes) - BODY_RADIUS
+        return min(to_walls, to_boxes) - ROBOT_BODY_RADIUS
 
     def _sample_start(self) -> tuple[float, float, float]:
-        half = ARENA_SIZE / 2 - BODY_RADIUS - START_CLEARANCE
+        half = ARENA_SIZE / 2 - ROBOT_BODY_RADIUS - START_CLEARANCE
         while True:
             x, y = self.np_random.uniform(-half, half, size=2)
             if self._clearance(x, y) >= START_CLEARANCE:
@@ -378,7 +378,8 @@ class EpuckServoEnv(gymnasium.Env):
             if self._clearance(x, y) < 0.0:
                 raise ValueError(
                     f"pose {options['pose']!r} puts the body outside the arena or into the "
-                    f"obstacle or the goal; choose (x, y) at least {BODY_RADIUS} m clear of them"
+                    f"obstacle or the goal; choose (x, y) at least {ROBOT_BODY_RADIUS} m "
+                    "clear of them"
                 )
         else:
             x, y, yaw = self._sample_start()

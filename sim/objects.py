@@ -1,7 +1,7 @@
 """Generated stand-in for COIL-100: 100 objects rendered with MuJoCo on a turntable.
 
 COIL-100 (Columbia Object Image Library) cannot be downloaded on this project's
-machines (SPEC.md section 6), so the gridworld (paper section III.A) and the
+machines (docs/image_sources.md), so the gridworld (paper section III.A) and the
 object-recognition task (section III.C) can use these objects instead. Like
 COIL-100 they are 100 objects, 128 x 128 RGB images on a black background, 72
 views at 5 degree steps of a turntable. :mod:`sim.coil` loads the real COIL-100
@@ -55,7 +55,7 @@ _CAMERA_ELEVATION = np.deg2rad(20.0)  # COIL-100 cameras look slightly down on t
 _CAMERA_FOVY_DEG = 20.0  # narrow field of view: little perspective distortion
 _FILL = 0.85  # half-extent of the swept object over half the frame size
 # Rendered at twice the size and area-averaged: offscreen MSAA is off for speed
-# (NOTES.md, offsamples="0"), and this keeps edges smooth like a photograph.
+# (offsamples="0", docs/image_sources.md), and this keeps edges smooth like a photograph.
 _SUPERSAMPLE = 2
 _GOLDEN_RATIO_CONJUGATE = 0.6180339887498949  # spreads the main hues of successive objects
 

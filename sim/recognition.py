@@ -1,4 +1,4 @@
-"""Object recognition as one-step reinforcement learning (paper III.C, SPEC.md 3).
+"""Object recognition as one-step reinforcement learning (paper III.C).
 
 Class labels take the place of physical actions: the agent sees one image and
 answers with a label; the reward comes from an ``n x n`` matrix, +1 on the
@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sim.gridworld import (
+from sim.image_sources import (
     DEFAULT_SCENE_VIEWS,
     IMAGE_SOURCES,
     load_source_images,
@@ -29,7 +29,7 @@ PAPER_N_SCENES = 16
 
 
 class ObjectRecognitionEnv(gym.Env):
-    """Name the class of one image per episode (paper III.C, SPEC.md 3).
+    """Name the class of one image per episode (paper III.C).
 
     Action Space
         ``Discrete(n_classes)``: the class label (:attr:`ACTION_NAMES` are

@@ -3,7 +3,7 @@
 MuJoCo reads ``MUJOCO_GL`` once, when ``mujoco`` is first imported, so every
 module of :mod:`sim` that renders imports MuJoCo through :func:`import_mujoco`
 instead of ``import mujoco``. The backend is EGL (Mesa's llvmpipe on a machine
-without a GPU, see NOTES.md), falling back to OSMesa; when neither can create a
+without a GPU), falling back to OSMesa; when neither can create a
 context, :class:`RenderBackendError` says which Debian package to install.
 """
 

@@ -4,8 +4,8 @@ The paper's natural-scene gridworld and scene recognition (section III.E,
 Fig. 7) show each cell a 640 x 480 natural scene "under major translation,
 scale and rotation" (5 views per scene, 16 scenes for Fig. 7b); the e-puck
 arena carries natural scenes on its walls and floor (section III.F). The
-paper's own scenes (its reference [17]) are not available here, so
-SPEC.md section 6 takes the photos in :mod:`skimage.data` that load offline
+paper's own scenes (its reference [17]) are not available here, so the
+project takes the photos in :mod:`skimage.data` that load offline
 from the installed wheel (no download): :data:`SCENES` lists them with their
 sources and licences, as stated in scikit-image's docstrings. ``moon`` and
 ``page`` also ship in the wheel but their docstrings state no source or
@@ -51,11 +51,11 @@ SCENES: dict[str, str] = {
 }
 """Scene name -> attribution and licence, in the stable order of :func:`list_scenes`.
 
-The first twelve are the ones SPEC.md section 6 names, in its order. The
-first sixteen are the ones rich in SIFT keypoints (Fig. 7b needs 16 scenes, the
-4 x 4 gridworld up to 16 cells): two of them are crops of larger photos,
-because ``clock`` (motion-blurred) and ``cell`` (a smooth blob) give almost no
-keypoints; those two come last. Every other name is a :mod:`skimage.data`
+The first twelve are the project's first choice of photos, kept in that order
+(docs/image_sources.md). The first sixteen are the ones rich in SIFT keypoints
+(Fig. 7b needs 16 scenes, the 4 x 4 gridworld up to 16 cells): two of them are crops
+of larger photos, because ``clock`` (motion-blurred) and ``cell`` (a smooth blob)
+give almost no keypoints; those two come last. Every other name is a :mod:`skimage.data`
 function.
 """
 

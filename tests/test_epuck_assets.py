@@ -1,6 +1,7 @@
 """The e-puck model (assets/epuck.xml) and its arena (sim/arena.py), in real MuJoCo.
 
-Numbers checked against /work/shared/NOTES.md (Webots E-puck PROTO, GCtronic data).
+Numbers checked against the Webots E-puck PROTO and GCtronic data, as listed with their
+sources in assets/README.md.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ mujoco = import_mujoco()
 
 WHEEL_RADIUS = 0.02
 AXLE_LENGTH = 0.052
-# NOTES.md: IR sensor (x, y, ray yaw in degrees); all at z = 0.033, tilted up ~9 deg.
+# assets/README.md: IR sensor (x, y, ray yaw in degrees); all at z = 0.033, tilted up ~9 deg.
 IR_LAYOUT = {
     "ps0": (0.030, -0.010, -17),
     "ps1": (0.022, -0.025, -46),
@@ -108,7 +109,7 @@ def test_robot_dimensions_follow_the_webots_proto(robot):
     np.testing.assert_allclose(-view.reshape(3, 3)[:, 2], [1, 0, 0], atol=1e-9)  # looks +x
 
 
-def test_ir_sites_follow_the_notes_table(robot):
+def test_ir_sites_follow_the_proto_table(robot):
     for name, (x, y, yaw_degrees) in IR_LAYOUT.items():
         for site_name, z, tilt in (
             (name, 0.033, MAIN_TILT),
@@ -145,8 +146,20 @@ def test_arena_compiles_with_settings_and_scoped_robot(model):
     assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (320, 240)
     assert model.vis.quality.shadowsize == 0 and model.vis.quality.offsamples == 0
     assert model.vis.map.znear * model.stat.extent == pytest.approx(0.002)
-    assert model.sensor("epuck/ps0").id >= 0 and model.camera(arena.ROBOT_CAMERA).id >= 0
-    assert model.camera(arena.OVERHEAD_CAMERA).id >= 0
+    obj = mujoco.mjtObj
+    sensors = names(model, obj.mjOBJ_SENSOR, model.nsensor)
+    assert sensors == [f"epuck/ps{i}" for i in range(8)] + [f"epuck/top{i}" for i in range(8)]
+    for index, name in enumerate(sensors):  # as epuck.xml says: a rangefinder on its own site
+        assert model.sensor_type[index] == mujoco.mjtSensor.mjSENS_RANGEFINDER, name
+        assert model.sensor_objtype[index] == obj.mjOBJ_SITE, name
+        assert mujoco.mj_id2name(model, obj.mjOBJ_SITE, model.sensor_objid[index]) == name
+        assert model.sensor_cutoff[index] == 0.0, name  # no cutoff: a miss reads -1
+    cameras = names(model, obj.mjOBJ_CAMERA, model.ncam)
+    assert sorted(cameras) == sorted([arena.ROBOT_CAMERA, arena.OVERHEAD_CAMERA])
+    robot_camera = model.camera(arena.ROBOT_CAMERA)
+    assert model.body(robot_camera.bodyid[0]).name == "epuck/chassis"
+    overhead = model.camera(arena.OVERHEAD_CAMERA)
+    np.testing.assert_allclose(model.cam_fovy[[robot_camera.id, overhead.id]], [37.05, 50])
     textured = [model.geom(item.name).matid[0] for item in arena.arena_objects() if item.texture]
     assert len(textured) == 8 and min(textured) >= 0  # floor, 4 walls, goal, 2 posters
 
@@ -161,12 +174,13 @@ def test_home_keyframe_rests_on_the_floor(model):
 
 
 def test_arena_description_matches_the_compiled_model(model):
-    description = arena.arena_description()
+    description = arena.arena_description()[:-1]  # the robot's body comes last
     assert {item["name"] for item in description} == {
         "floor", "wall_north", "wall_east", "wall_south", "wall_west", "obstacle", "goal",
         "goal_poster_north", "goal_poster_east",
     }  # fmt: skip
     for item in description:
+        assert item["frame"] == "world"
         geom = model.geom(item["name"])
         np.testing.assert_allclose(geom.pos, item["position"], atol=1e-9)
         half = np.array(item["size"]) / 2
@@ -185,6 +199,20 @@ def test_arena_description_matches_the_compiled_model(model):
     for side in ("north", "east"):  # the posters only show; nothing collides with them
         poster = model.geom(f"goal_poster_{side}")
         assert poster.contype[0] == 0 and poster.conaffinity[0] == 0
+
+
+def test_robot_description_is_the_model_body(model):
+    """The robot entry of the description (what run logs draw) is the chassis cylinder."""
+    robot = arena.arena_description()[-1]
+    assert (robot["name"], robot["shape"], robot["frame"]) == ("epuck", "cylinder", "epuck")
+    chassis = model.geom("epuck/chassis_collision")
+    assert chassis.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER
+    radius, half_height = chassis.size[:2]
+    expected = (radius, 2 * half_height)
+    assert (arena.ROBOT_BODY_RADIUS, arena.ROBOT_BODY_HEIGHT) == pytest.approx(expected)
+    np.testing.assert_allclose(robot["size"], [2 * radius, 2 * radius, 2 * half_height])
+    assert robot["position"] == [0.0, 0.0, robot["size"][2] / 2]  # standing on the floor
+    np.testing.assert_allclose(robot["rgba"], model.mat_rgba[model.material("epuck/body_shell").id])
 
 
 def test_one_second_of_random_control_raises_no_warning(model):

@@ -1,15 +1,15 @@
-"""EpuckServoEnv (sim/epuck.py): the contract, the macro-steps and the IR hit rule."""
+"""EpuckServoEnv (sim/epuck.py): its registration, the macro-steps and the IR hit rule.
+
+The contract every registered env keeps is in tests/test_env_contract.py.
+"""
 
 from __future__ import annotations
 
 import math
-import warnings
 
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.envs.registration import EnvSpec
-from gymnasium.utils.env_checker import check_env
 
 from sim.arena import ARENA_SIZE, GOAL_SIZE, OBSTACLE_SIZE
 from sim.epuck import (
@@ -24,6 +24,7 @@ from sim.epuck import (
     TURN_RIGHT,
     EpuckServoEnv,
 )
+from sim.registration import EPUCK_ID
 from sim.rendering import import_mujoco
 
 mujoco = import_mujoco()
@@ -71,21 +72,8 @@ def touched_objects(env):
     }
 
 
-def test_check_env_passes_without_warnings():
-    # A spec lets check_env also build the env in its other render modes.
-    spec = EnvSpec(
-        "SaccadeTree/EpuckServo-v0", entry_point="sim.epuck:EpuckServoEnv", max_episode_steps=100
-    )
-    environment = gymnasium.make(spec, render_mode="rgb_array")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(environment.unwrapped)
-    environment.close()
-
-
 def test_observation_info_and_render(env):
     observation, info = env.reset(seed=3)
-    assert observation in env.observation_space
     assert observation["image"].shape == (240, 320, 3) and observation["image"].dtype == np.uint8
     assert observation["image"].std() > 10  # textured walls and floor, not a blank frame
     assert set(info) == {"pose", "ir", "contacts", "time", "event"}
@@ -103,37 +91,21 @@ def test_observation_info_and_render(env):
     assert not np.array_equal(view, observation["image"])
     overhead.close()
     assert ACTION_NAMES == ("turn-left", "turn-right", "forward")
+    turned, _, _, _, _ = env.step(TURN_LEFT)
+    assert not np.array_equal(turned["image"], observation["image"])  # 30 deg changes the view
 
 
-def test_new_arrays_every_step(env):
-    observation, info = env.reset(seed=4)
-    image, ir, pose = observation["image"].copy(), observation["ir"].copy(), info["pose"].copy()
-    next_observation, _, _, _, next_info = env.step(TURN_LEFT)
-    assert next_observation["image"] is not observation["image"]
-    np.testing.assert_array_equal(observation["image"], image)  # untouched by the step
-    np.testing.assert_array_equal(observation["ir"], ir)
-    np.testing.assert_array_equal(info["pose"], pose)
-    assert not np.array_equal(next_observation["image"], image)  # 30 deg changes the view
+def test_registered_env_is_the_projects_task():
+    """``gymnasium.make`` of the id gives the task of experiments/epuck.py (docs/epuck.md)."""
+    from experiments.epuck import EpuckTask
 
-
-def test_same_seed_same_images_and_rewards():
-    runs = []
-    for _ in range(2):
-        environment = EpuckServoEnv()
-        observation, _ = environment.reset(seed=11)
-        images, rewards = [observation["image"]], []
-        for action in (FORWARD, TURN_LEFT, FORWARD, TURN_RIGHT, FORWARD):
-            observation, reward, terminated, _, _ = environment.step(action)
-            images.append(observation["image"])
-            rewards.append(reward)
-            if terminated:
-                break
-        runs.append((images, rewards))
-        environment.close()
-    (images_a, rewards_a), (images_b, rewards_b) = runs
-    assert rewards_a == rewards_b and len(images_a) == len(images_b)
-    for image_a, image_b in zip(images_a, images_b, strict=True):
-        np.testing.assert_array_equal(image_a, image_b)
+    task = EpuckTask()
+    registered = gymnasium.make(EPUCK_ID)
+    world = registered.unwrapped
+    assert registered.spec.max_episode_steps == task.max_episode_steps == 40
+    assert world.turn_angle == math.radians(task.turn_angle_deg)
+    assert (world.forward_distance, world.step_reward) == (task.forward_distance, task.step_reward)
+    registered.close()
 
 
 def test_starts_are_clear_and_spread(env):
@@ -299,8 +271,9 @@ def test_ir_rule_on_handmade_readings(env):
     assert env.sensed_contact(nearest_decides) == "goal"
 
 
-def test_goal_is_reached_within_the_recommended_episode_length(env):
-    """A pose-aware scripted driver reaches the goal from starts all over the arena."""
+def test_goal_is_reached_within_the_registered_episode_length():
+    """A pose-aware scripted driver reaches the goal from starts all over the arena, in the
+    registered task's 40 steps of 0.08 m."""
 
     def drive_to(pose, target):
         error = wrap(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2])
@@ -308,23 +281,23 @@ def test_goal_is_reached_within_the_recommended_episode_length(env):
             return TURN_LEFT if error > 0 else TURN_RIGHT
         return FORWARD
 
+    task = gymnasium.make(EPUCK_ID)
     far = HALF - 0.1
     starts = [(-far, -far, 0.0), (far, -far, 3.0), (-far, far, -1.5), (0.1, -far, 2.0)]
     for start in starts:
-        _, info = env.reset(options={"pose": start})
+        _, info = task.reset(options={"pose": start})
         # Round the obstacle by the nearer free corner, then head for the goal.
         corner = HALF - 0.15
         via = (corner, -corner) if start[0] - start[1] > 0 else (-corner, corner)
         middle = HALF - GOAL_SIZE[0] / 2
         targets = [via, (middle, middle)]
-        steps, terminated = 0, False
-        while not terminated and steps < 100:
+        terminated = truncated = False
+        while not (terminated or truncated):
             if len(targets) > 1 and math.dist(info["pose"][:2], targets[0]) < 0.06:
                 targets.pop(0)
-            _, reward, terminated, _, info = env.step(drive_to(info["pose"], targets[0]))
-            steps += 1
-        assert (info["event"], reward) == ("goal", 1.0), f"start {start}: {info['event']}"
-        assert steps < 80
+            _, reward, terminated, truncated, info = task.step(drive_to(info["pose"], targets[0]))
+        assert (info["event"], reward, truncated) == ("goal", 1.0, False), f"start {start}"
+    task.close()
 
 
 def test_bad_arguments_raise_clear_errors(env):

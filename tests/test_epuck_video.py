@@ -30,6 +30,7 @@ def tiny_model(tmp_path_factory):
     return out / "model.json"
 
 
+@pytest.mark.slow
 def test_gif_of_one_start(tiny_model, tmp_path):
     gif = tmp_path / "x.gif"
     done = run(VIDEO, "--model", str(tiny_model), "--out", str(gif), "--starts", "1",

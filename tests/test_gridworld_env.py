@@ -1,18 +1,15 @@
-"""Visual gridworld (paper III.A, SPEC.md 4): dynamics, BFS, image sharing, sources, errors."""
+"""Visual gridworld (paper III.A): dynamics, BFS, image sharing, sources, errors.
+
+The contract every registered env keeps is in tests/test_env_contract.py.
+"""
 
 from __future__ import annotations
-
-import warnings
 
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 from sim.gridworld import DOWN, LEFT, RIGHT, UP, VisualGridworldEnv, paper_condition_groups
-from sim.registration import register_envs
-
-register_envs()
 
 
 def synthetic_images(n_images: int, n_views: int = 1, seed: int = 0) -> np.ndarray:
@@ -25,45 +22,8 @@ def paper_env(**kwargs) -> VisualGridworldEnv:
     return VisualGridworldEnv(images=synthetic_images(20), **kwargs)
 
 
-def rollout(env: gymnasium.Env, seed: int, n_steps: int = 50) -> list:
-    """Observations, rewards, flags and infos of ``n_steps`` seeded random steps."""
-    actions = np.random.default_rng(seed).integers(4, size=n_steps)
-    observation, info = env.reset(seed=seed)
-    trace = [(observation, info)]
-    for action in actions:
-        observation, reward, terminated, truncated, info = env.step(int(action))
-        trace.append((observation, reward, terminated, truncated, info))
-        if terminated or truncated:
-            observation, info = env.reset()
-            trace.append((observation, info))
-    return trace
-
-
-def assert_same_trace(first: list, second: list) -> None:
-    assert len(first) == len(second)
-    for items_a, items_b in zip(first, second, strict=True):
-        np.testing.assert_array_equal(items_a[0], items_b[0])
-        assert items_a[1:] == items_b[1:]
-
-
 def distinct_images(env: VisualGridworldEnv, cells: list[int]) -> int:
     return len({env.cell_image(cell).tobytes() for cell in cells})
-
-
-def test_check_env_passes_for_single_and_multi_view_worlds():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        for images in (synthetic_images(20), synthetic_images(20, n_views=3)):
-            env = gymnasium.make("SaccadeTree/VisualGridworld-v0", images=images)
-            check_env(env.unwrapped)
-
-
-def test_same_seed_gives_same_observations_rewards_and_infos():
-    images = synthetic_images(20, n_views=3)
-    first = rollout(VisualGridworldEnv(images=images), seed=7)
-    assert_same_trace(first, rollout(VisualGridworldEnv(images=images), seed=7))
-    other = rollout(VisualGridworldEnv(images=images), seed=8)
-    assert [step[-1] for step in first] != [step[-1] for step in other]
 
 
 def test_moves_off_grid_and_into_obstacles_cost_one_and_stay():
@@ -99,13 +59,11 @@ def test_step_follows_move_and_goal_ends_the_episode():
         env.step(UP)
 
 
-def test_observations_and_cell_images_are_fresh_copies():
+def test_cell_images_are_fresh_copies():
     env = paper_env()
-    observation, info = env.reset(seed=3)
-    stored = env.cell_image(info["cell"])
-    observation[:] = 0
-    env.cell_image(info["cell"])[:] = 0
-    np.testing.assert_array_equal(env.cell_image(info["cell"]), stored)
+    stored = env.cell_image(5)
+    env.cell_image(5)[:] = 0
+    np.testing.assert_array_equal(env.cell_image(5), stored)
     assert stored.any()
 
 
@@ -263,7 +221,6 @@ def test_registered_env_is_time_limited_to_100_steps():
         _, reward, terminated, truncated, _ = env.step(UP)
         assert reward == -1.0 and not terminated
         assert truncated == (step == 100)
-    register_envs()  # idempotent
 
 
 def test_render_tiles_the_grid_and_outlines_the_agent():

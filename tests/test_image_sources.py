@@ -1,4 +1,4 @@
-"""Image sources of SPEC.md section 6: natural scenes, generated objects, COIL-100 loader."""
+"""Image sources (docs/image_sources.md): natural scenes, generated objects, COIL-100 loader."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from sim import coil, objects, scenes
+from sim import coil, image_sources, objects, scenes
 
 # ----------------------------------------------------------------- scenes
 
@@ -324,3 +324,35 @@ def test_load_coil_rejects_bad_objects_and_angles(arguments, message, tmp_path):
     folder = write_fake_coil(tmp_path)
     with pytest.raises(ValueError, match=message):
         coil.load_coil(folder, **arguments)
+
+
+# ---------------------------------------------------- the environments' door
+
+
+def test_source_counts_and_indices():
+    assert image_sources.IMAGE_SOURCES == ("objects", "coil", "scenes")
+    assert image_sources.source_image_count("objects") == objects.N_OBJECTS == 100
+    assert image_sources.source_image_count("coil", coil_dir="/any") == 100
+    assert image_sources.source_image_count("scenes") == image_sources.N_SOURCE_SCENES == 16
+    assert image_sources.N_SOURCE_SCENES <= len(scenes.list_scenes())
+    with pytest.raises(ValueError, match="needs coil_dir"):
+        image_sources.source_image_count("coil")
+    with pytest.raises(ValueError, match="image_source must be one of"):
+        image_sources.load_source_images("photos", [0])
+    with pytest.raises(ValueError, match=r"outside 0..15 of 'scenes'"):
+        image_sources.load_source_images("scenes", [16])
+
+
+def test_scene_views_do_not_depend_on_the_other_scenes_loaded():
+    alone = image_sources.load_source_images("scenes", [3], n_views=2, image_seed=1)
+    together = image_sources.load_source_images("scenes", [0, 3], n_views=2, image_seed=1)
+    assert alone.shape == (1, 2, 480, 640, 3) and alone.dtype == np.uint8
+    np.testing.assert_array_equal(together[1], alone[0])
+    other_seed = image_sources.load_source_images("scenes", [3], n_views=2, image_seed=2)
+    assert not np.array_equal(other_seed, alone)
+
+
+def test_coil_images_come_from_the_folder_by_index(tmp_path):
+    folder = write_fake_coil(tmp_path, object_numbers=(1, 2), angles=(0, 5))
+    images = image_sources.load_source_images("coil", [1, 0], views=(1,), coil_dir=folder)
+    np.testing.assert_array_equal(images, coil.load_coil(folder, objects=[2, 1], angles=[5]))

@@ -1,32 +1,22 @@
-"""Object recognition env (paper III.C, SPEC.md 3): reward matrix, one-step episodes, sources."""
+"""Object recognition env (paper III.C): reward matrix, one-step episodes, sources.
+
+The contract every registered env keeps is in tests/test_env_contract.py.
+"""
 
 from __future__ import annotations
-
-import warnings
 
 import cv2
 import gymnasium
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 from sim.recognition import ObjectRecognitionEnv
-from sim.registration import register_envs
-
-register_envs()
 
 
 def synthetic_images(n_classes: int = 5, n_views: int = 3, seed: int = 0) -> np.ndarray:
     """Distinct random 8 x 8 RGB images, ``(n_classes, n_views, 8, 8, 3)``."""
     rng = np.random.default_rng(seed)
     return rng.integers(0, 256, (n_classes, n_views, 8, 8, 3), dtype=np.uint8)
-
-
-def test_check_env_passes():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        env = gymnasium.make("SaccadeTree/ObjectRecognition-v0", images=synthetic_images())
-        check_env(env.unwrapped)
 
 
 def test_reward_matrix_is_plus_one_on_the_diagonal_and_minus_one_elsewhere():
@@ -65,21 +55,6 @@ def test_resets_draw_every_class_and_view_uniformly():
     assert {env.reset(options={"label": 3})[1]["view"] for _ in range(30)} == {0, 1, 2}
 
 
-def test_same_seed_gives_same_episodes():
-    def episodes(seed: int) -> list:
-        env = ObjectRecognitionEnv(images=synthetic_images())
-        actions = np.random.default_rng(seed).integers(5, size=50)
-        env.reset(seed=seed)
-        trace = []
-        for action in actions:
-            observation, info = env.reset()
-            trace.append((observation.tobytes(), info, env.step(int(action))[1]))
-        return trace
-
-    assert episodes(3) == episodes(3)
-    assert episodes(3) != episodes(4)
-
-
 def test_class_images_are_copies_of_all_views():
     images = synthetic_images()
     env = ObjectRecognitionEnv(images=images)
@@ -87,9 +62,8 @@ def test_class_images_are_copies_of_all_views():
     np.testing.assert_array_equal(views, images[1])
     views[:] = 0
     np.testing.assert_array_equal(env.class_images(1), images[1])
-    observation, _ = env.reset(seed=0, options={"label": 1, "view": 0})
-    observation[:] = 0
-    np.testing.assert_array_equal(env.class_images(1)[0], images[1, 0])
+    images[:] = 0  # the env keeps its own copy of the caller's images
+    assert env.class_images(1).any()
 
 
 def test_registered_env_ends_after_one_step():

@@ -1,13 +1,15 @@
 """scripts/train_coil.py: recognition of generated objects end to end, run folder and summary."""
 
 import json
+import math
 
 import pytest
 
 from experiments import train_coil
-from learner import AgentConfig  # noqa: E402
+from learner import AgentConfig
 
 
+@pytest.mark.slow
 def test_recognises_every_object_and_writes_the_run_folder(tmp_path):
     out = tmp_path / "run"
     summary = train_coil.main(
@@ -37,7 +39,7 @@ def test_two_views_per_object_are_scored_and_counted():
     summary = train_coil.evaluate(agent, env)
     assert summary["n_images"] == 6
     assert summary["accuracy"] * 6 == pytest.approx(round(summary["accuracy"] * 6))
-    assert summary["sri"] >= 0.0
+    assert math.isfinite(summary["sri"]) and summary["sri"] >= 0.0  # eq. 9 is defined here
     assert wall > 0
 
 

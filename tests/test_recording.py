@@ -70,7 +70,10 @@ ARENA = [
         "yaw": 0.5,
         "rgba": [0, 1, 0, 1],
     },
-]
+    # The robot's body, in its own frame (sim.arena.arena_description() ends with it).
+    {"name": "epuck", "shape": "cylinder", "frame": "epuck", "position": [0, 0, 0.0225],
+     "size": [0.074, 0.074, 0.045], "yaw": 0.0, "rgba": [0.8, 0.8, 0.8, 1]},
+]  # fmt: skip
 TREE = {  # the JSON form of SaccadeTree.to_dict()
     "root": 0,
     "next_id": 3,
@@ -421,6 +424,7 @@ time.sleep(60)
 """
 
 
+@pytest.mark.slow
 def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path):
     path = tmp_path / "killed.mcap"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "tests")}  # the child imports TinyRun from here
@@ -474,6 +478,8 @@ def test_bad_arguments_and_closed_recorders_raise(tmp_path):
         McapRecorder(tmp_path / "b.mcap", arena=[{**ARENA[1], "shape": "sphere"}])
     with pytest.raises(ValueError, match="missing"):
         McapRecorder(tmp_path / "c.mcap", arena=[{"name": "wall"}])
+    with pytest.raises(ValueError, match="frame"):
+        McapRecorder(tmp_path / "e.mcap", arena=[{**ARENA[2], "frame": "camera"}])
     recorder = McapRecorder(tmp_path / "d.mcap")
     recorder.close()
     recorder.close()  # idempotent
@@ -535,6 +541,7 @@ def test_the_layout_shows_recorded_topics_and_fields():
     assert sorted(leaves(layout["layout"])) == sorted(panels)
 
 
+@pytest.mark.slow
 def test_replay_prints_a_summary_and_renders_a_video(recorded, tmp_path):
     path, run, _, _ = recorded
     video = tmp_path / "replay.mp4"
@@ -650,3 +657,37 @@ def _pymcap_cli() -> str:
     if not Path(cli).exists():
         pytest.fail("pymcap-cli is not installed: pip install -e '.[test]'")
     return cli
+
+
+def test_a_fresh_log_has_few_chunks_and_every_chunk_shrinks(tmp_path):
+    """Chunks end only at flushes (episode ends, phase ends, close) and each is compressed smaller.
+
+    An episode whose decisions are not recorded (``log_every`` > 1) leaves a chunk of
+    one ~120-byte episode message: LZ4 made such chunks larger than their payload, and
+    ``pymcap-cli doctor`` warned CHUNK_COMPRESSION_INEFFICIENT on most chunks of a log.
+    """
+    from mcap.reader import make_reader
+
+    path = tmp_path / "chunks.mcap"
+    n_episodes = 12
+    record_tiny_run(path, n_episodes=n_episodes, log_every=4)  # 9 of 12 episodes: metrics only
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    chunks = summary.chunk_indexes
+    n_messages = summary.statistics.message_count
+    assert 0 < len(chunks) <= n_episodes + 2 + 1  # at most one chunk per flush
+    assert len(chunks) * 3 < n_messages
+    for chunk in chunks:
+        assert chunk.compression == "zstd"
+        assert chunk.compressed_size < chunk.uncompressed_size, chunk
+
+    result = subprocess.run(
+        [_pymcap_cli(), "doctor", "--format", "jsonl", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    findings = [json.loads(line) for line in result.stdout.splitlines() if line.strip()]
+    warnings = [f for f in findings if f.get("severity") in ("warning", "error")]
+    assert warnings == [], warnings

@@ -1,19 +1,26 @@
-"""scripts/reproduce_paper.py --quick end to end, and per-seed results that do not depend on --jobs."""
+"""scripts/reproduce_paper.py --quick end to end, per-seed results that do not depend on --jobs,
+and the figure modules the runner finds."""
 
+import inspect
 import json
+import pkgutil
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+import experiments.paper
 from experiments import reproduce_paper
+from experiments.paper import runner
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 PLOTS = ("fig2", "fig3", "fig3_grid", "fig4", "fig5", "fig5_tree_seed0", "fig7a", "fig7b")
 PLOTS += ("fig6_before_seed0", "fig6_after_seed0")
+
+SHARED_MODULES = {"runner", "common", "report"}
+"""The modules of experiments.paper that are not figures."""
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +35,7 @@ def quick_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_quick_mode_writes_every_plot_and_section(quick_run):
     for name in PLOTS:
         path = quick_run / f"{name}.png"
@@ -39,10 +47,13 @@ def test_quick_mode_writes_every_plot_and_section(quick_run):
     assert "nan" not in text
 
 
+@pytest.mark.slow
 def test_quick_numbers_are_sane(quick_run):
-    runs = json.loads((quick_run / "results.json").read_text())["runs"]
+    output = json.loads((quick_run / "results.json").read_text())
+    assert output["profile"] == json.loads(json.dumps(runner.profile_for("quick", (0,)).to_json()))
+    runs = output["runs"]
     experiments = {(r["experiment"], r["variant"]) for r in runs}
-    expected = {(e, v) for e in reproduce_paper.EXPERIMENTS for v in reproduce_paper.VARIANTS[e]}
+    expected = {(name, v) for name, figure in runner.figures().items() for v in figure.variants}
     assert experiments == expected
     for run in runs:
         result = run["result"]
@@ -71,13 +82,40 @@ def without_timings(value):
     return value
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_processes(tmp_path):
-    profile = replace(reproduce_paper.PROFILES["quick"], seeds=(0, 1))
-    jobs = [reproduce_paper.Job("fig2", "4", seed, profile, str(tmp_path)) for seed in (0, 1)]
-    alone = reproduce_paper.run_jobs(jobs, 1)
-    pooled = reproduce_paper.run_jobs(jobs, 2)
+    profile = runner.profile_for("quick", (0, 1))
+    jobs = [job for job in runner.jobs_for(["fig2"], profile, tmp_path) if job.variant == "4"]
+    assert [(job.experiment, job.seed) for job in jobs] == [("fig2", 0), ("fig2", 1)]
+    alone = runner.run_jobs(jobs, 1)
+    pooled = runner.run_jobs(jobs, 2)
     assert [without_timings(r) for r in alone] == [without_timings(r) for r in pooled]
     assert [r["seed"] for r in pooled] == [0, 1]
+
+
+def test_every_figure_module_gives_the_runner_what_it_needs():
+    found = runner.figures()
+    modules = {module.name for module in pkgutil.iter_modules(experiments.paper.__path__)}
+    # A module that is neither shared nor found lacks its FIGURE and would be skipped silently.
+    assert set(found) == modules - SHARED_MODULES
+    assert {"fig2", "fig3", "fig4", "fig5", "fig6", "fig7a", "fig7b", "recognition"} <= set(found)
+    assert list(found)[:2] == ["fig2", "fig3"] and list(found)[-1] == "recognition"
+    for name, figure in found.items():
+        assert isinstance(figure, runner.Figure), name
+        assert figure.name == name
+        assert figure.variants and all(isinstance(v, str) for v in figure.variants), name
+        assert len(set(figure.variants)) == len(figure.variants), name
+        assert isinstance(figure.cost, int) and figure.cost >= 1, name
+        assert list(inspect.signature(figure.run).parameters) == ["job"], name
+        assert len(inspect.signature(figure.report).parameters) == 1, name
+        assert set(figure.settings) <= set(runner.PROFILES), name
+    for mode in runner.PROFILES:
+        settings = runner.profile_for(mode).settings
+        assert len(settings) == sum(len(f.settings.get(mode, {})) for f in found.values())
+
+
+def test_the_command_runs_the_runner():
+    assert reproduce_paper.main is runner.main
 
 
 def test_unknown_experiment_is_refused():

@@ -39,6 +39,7 @@ def whole_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_run_folder_holds_everything(whole_run):
     for name in ("config.json", "checkpoint.json", "model.json", "summary.json", "tree.png",
                  "scanpaths.png", "learning_curve.png", "log.mcap"):
@@ -54,6 +55,7 @@ def test_run_folder_holds_everything(whole_run):
     assert summary["empty_word_fraction"] == 0.0  # the default colour words are never EMPTY
 
 
+@pytest.mark.slow
 def test_eval_script_rolls_out_on_the_training_task(whole_run, tmp_path):
     summary = tmp_path / "eval.json"
     done = subprocess.run(
@@ -68,6 +70,7 @@ def test_eval_script_rolls_out_on_the_training_task(whole_run, tmp_path):
         assert figures["success_rate"] + figures["collision_rate"] + figures["timeout_rate"] == 1.0
 
 
+@pytest.mark.slow
 def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
     log = whole_run / "log.mcap"
     doctor = shutil.which("pymcap-cli")
@@ -87,6 +90,7 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
     assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path):
     out = tmp_path / "killed"
     process = subprocess.Popen(

@@ -1,0 +1,79 @@
+"""What several figures share: a mode's settings (:class:`Profile`) and the training helpers."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
+
+from experiments import train_coil, train_gridworld
+from learner import AgentConfig
+
+if TYPE_CHECKING:  # the runner imports this module
+    from experiments.paper.runner import Job
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Episode counts and sizes of one mode (full: the paper's settings; quick: a smoke run).
+
+    The fields are the ones several figures read; ``settings`` holds each figure's own
+    (its ``Figure.settings`` for this mode), under names unique across figures.
+    """
+
+    seeds: tuple
+    gridworld_episodes: int
+    gridworld_iterations: int
+    scene_views: int
+    codebook_images: int = 0
+    """Images for the codebook's k-means; 0: each task's default (gridworld 40, recognition 100)."""
+    settings: Mapping[str, int] = field(default_factory=dict)
+    """Each figure's own settings, e.g. ``fig3_episodes``, ``recognition_objects``."""
+
+    def to_json(self) -> dict:
+        """The profile as results.json holds it: every setting at the top level."""
+        shared = asdict(self)
+        del shared["settings"]
+        return {**shared, **self.settings}
+
+
+PROFILES = {
+    "full": Profile(
+        seeds=(0, 1, 2, 3, 4), gridworld_episodes=100, gridworld_iterations=30, scene_views=5
+    ),
+    "quick": Profile(
+        seeds=(0, 1),
+        gridworld_episodes=20,
+        gridworld_iterations=3,
+        scene_views=2,
+        codebook_images=10,
+    ),
+}
+"""The shared part of each mode; the runner adds the figures' own settings."""
+
+
+def agent_config(job: Job, **settings) -> AgentConfig:
+    """The job's seed and the profile's codebook size over the given settings."""
+    if job.profile.codebook_images:
+        settings["codebook_images"] = job.profile.codebook_images
+    return AgentConfig(seed=job.seed, **settings)
+
+
+def gridworld_config(job: Job, **settings) -> AgentConfig:
+    """:func:`agent_config` with the mode's gridworld episodes and iterations as defaults."""
+    profile = job.profile
+    settings.setdefault("max_episodes", profile.gridworld_episodes)
+    settings.setdefault("max_iterations", profile.gridworld_iterations)
+    return agent_config(job, **settings)
+
+
+def gridworld_run(task, config) -> tuple:
+    """Learn ``task``: the agent, its environment and the evaluation summary with the wall time."""
+    agent, env, wall = train_gridworld.learn(task, config)
+    return agent, env, {**train_gridworld.evaluate(agent, env), "wall_seconds": wall}
+
+
+def recognition_run(task, config) -> dict:
+    """Learn the recognition ``task``: the evaluation summary with the wall time."""
+    agent, env, wall = train_coil.learn(task, config)
+    return {**train_coil.evaluate(agent, env), "wall_seconds": wall}
