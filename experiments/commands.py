@@ -18,6 +18,7 @@ COMMANDS = {
     "train-gridworld": "train_gridworld",
     "train-coil": "train_coil",
     "reproduce-paper": "reproduce_paper",
+    "sweep-epuck": "sweep_epuck",
     "replay": "replay",
     "make-textures": "make_textures",
 }

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from learner.evaluation import greedy_rollout
+from sim.arena import WALL_STYLES
 from sim.epuck import TURN_LEFT, TURN_RIGHT
 
 #: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
@@ -63,6 +64,9 @@ class EpuckTask:
     keep_best: bool = True
     """Keep, as model.json, the policy phase's model that did best on those starts (a
     validation set; ties go to the later phase) instead of the last one."""
+    walls: str = "photos"
+    """What the arena's walls show: "photos" (one photo per wall) or "mosaic" (12 x 4
+    distinct natural-image tiles per wall, each with its own colour gain; docs/epuck.md)."""
 
     def __post_init__(self):
         for name, low in (("max_episode_steps", 1), ("eval_starts", 1), ("phase_eval_starts", 0)):
@@ -75,9 +79,11 @@ class EpuckTask:
             raise ValueError(f"forward_distance must lie in (0, 0.25] m, got {self.forward_distance!r}")
         if not -1 <= self.step_reward <= 0:
             raise ValueError(f"step_reward must lie in [-1, 0], got {self.step_reward!r}")
+        if self.walls not in WALL_STYLES:
+            raise ValueError(f"walls must be one of {WALL_STYLES}, got {self.walls!r}")
 
     def make_env(self):
-        """The servoing env with this task's turn, forward step, cost of time and step limit.
+        """The servoing env with this task's turn, forward step, cost of time, step limit and walls.
 
         ``gymnasium.make`` of the registered ``SaccadeTree/EpuckServo-v0`` (sim/registration.py,
         whose settings are the default task's), with every setting of this task passed.
@@ -92,6 +98,7 @@ class EpuckTask:
             turn_angle=math.radians(self.turn_angle_deg),
             forward_distance=self.forward_distance,
             step_reward=self.step_reward,
+            walls=self.walls,
         )
 
 

@@ -11,7 +11,8 @@ greedy rollouts from the held-out start poses, beside a random policy.
   once the agent knows where it is.
 - ``words``: the state is the tuple of words at a fixed row of FOAs across the
   image (``--foas``), read as the default Saccade-Tree agent reads them (word kind,
-  radius, codebook). It tells how much the words at a few FOAs say about where to go.
+  radius, codebook; ``--extractor`` another word kind). It tells how much the words
+  at a few FOAs say about where to go.
 
     python scripts/epuck_baselines.py                       # both, 1000 episodes each
     python scripts/epuck_baselines.py --states pose --episodes 200 --starts 5   # quick
@@ -29,9 +30,9 @@ import gymnasium
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
 from learner import AgentConfig
-from learner.foa import FoaExtractor, make_codebook
+from learner.foa import EXTRACTORS, FoaExtractor, make_codebook
 from learner.tabular import TabularQAgent
-from sim.arena import ARENA_SIZE
+from sim.arena import ARENA_SIZE, WALL_STYLES
 
 STATES = ("pose", "words")
 
@@ -84,10 +85,12 @@ def pose_cells(cell: float, headings: int):
     return state_of
 
 
-def fixed_foa_words(env, foas, seed: int):
+def fixed_foa_words(env, foas, seed: int, extractor: str | None = None):
     """State function: the words at ``foas``, read and with a codebook fitted as the default
-    Saccade-Tree agent's are (``EPUCK_AGENT_DEFAULTS``: word kind, radius, codebook size)."""
-    config = AgentConfig(**{**EPUCK_AGENT_DEFAULTS, "seed": seed})
+    Saccade-Tree agent's are (``EPUCK_AGENT_DEFAULTS``: word kind unless ``extractor``,
+    radius, codebook size)."""
+    kind = {"extractor": extractor} if extractor else {}
+    config = AgentConfig(**{**EPUCK_AGENT_DEFAULTS, **kind, "seed": seed})
     images = [env.reset(seed=seed + i)[0]["image"] for i in range(config.codebook_images)]
     codebook = make_codebook(config).fit(images)
     extractor = FoaExtractor(codebook, config.radius, config.extractor, cache_size=0)
@@ -107,7 +110,7 @@ def run(kind: str, task: EpuckTask, args) -> dict:
     if kind == "pose":
         state_of = pose_cells(args.cell, args.headings)
     else:
-        state_of = fixed_foa_words(env, args.foas, args.seed)
+        state_of = fixed_foa_words(env, args.foas, args.seed, args.extractor)
     wrapped = TabularState(env, state_of)
     agent = TabularQAgent(
         learning_rate=EPUCK_AGENT_DEFAULTS["learning_rate"],
@@ -130,7 +133,14 @@ def run(kind: str, task: EpuckTask, args) -> dict:
         "training_goal_rate_last_tenth": sum(r > 0 for r in agent.curve_[-tenth:]) / tenth,
         "training_seconds": seconds,
         **learned,
-        **({"empty_word_fraction": state_of.empty / state_of.read} if kind == "words" else {}),
+        **(
+            {
+                "extractor": args.extractor or EPUCK_AGENT_DEFAULTS["extractor"],
+                "empty_word_fraction": state_of.empty / state_of.read,
+            }
+            if kind == "words"
+            else {}
+        ),
     }
 
 
@@ -172,6 +182,19 @@ def main(argv=None) -> list[dict]:
         help="FOA centres x,y,... for the words state (default: three across the horizon)",
     )
     parser.add_argument(
+        "--extractor",
+        choices=EXTRACTORS,
+        default=None,
+        help=f"word kind of the words state (default: the defaults', "
+        f"{EPUCK_AGENT_DEFAULTS['extractor']})",
+    )
+    parser.add_argument(
+        "--walls",
+        choices=WALL_STYLES,
+        default=EpuckTask.walls,
+        help=f"what the arena's walls show (default: {EpuckTask.walls})",
+    )
+    parser.add_argument(
         "--starts",
         type=int,
         default=EpuckTask.eval_starts,
@@ -188,7 +211,7 @@ def main(argv=None) -> list[dict]:
         raise SystemExit(f"error: --states takes {STATES}, got {args.states!r}")
     if args.episodes < 1 or args.starts < 1 or args.cell <= 0 or args.headings < 1:
         raise SystemExit("error: --episodes, --starts and --headings must be >= 1 and --cell > 0")
-    task = EpuckTask(eval_starts=args.starts)
+    task = EpuckTask(eval_starts=args.starts, walls=args.walls)
     results = []
     for kind in kinds:
         result = run(kind, task, args)

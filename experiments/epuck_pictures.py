@@ -2,6 +2,7 @@
 """The pictures of docs/epuck.md: an overhead view and the robot camera at a few poses.
 
     python scripts/epuck_pictures.py --out docs/img
+    python scripts/epuck_pictures.py --walls mosaic --out /tmp/mosaic   # the mosaic walls
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sim.arena import HOME_POSE
+from sim.arena import HOME_POSE, WALL_STYLES
 from sim.epuck import EpuckServoEnv
 
 #: (x, y, yaw) of the camera views: home, facing the obstacle, facing the goal corner from afar,
@@ -31,9 +32,15 @@ CAMERA_POSES = (
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the PNGs (default: docs/img)")
+    parser.add_argument(
+        "--walls",
+        choices=WALL_STYLES,
+        default="photos",
+        help="what the walls show (default: photos)",
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    env = EpuckServoEnv(render_mode="rgb_array")
+    env = EpuckServoEnv(render_mode="rgb_array", walls=args.walls)
     env.reset(seed=0, options={"pose": HOME_POSE})
     cv2.imwrite(str(args.out / "epuck_overhead.png"), cv2.cvtColor(env.render(), cv2.COLOR_RGB2BGR))
     views = []

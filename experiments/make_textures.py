@@ -13,6 +13,15 @@ change them::
 Walls take a 2:1 crop of their photo at 512x256 pixels; the wall face is 4:1
 (1.04 m x 0.25 m, see ``sim/arena.py``), so MuJoCo stretches the image twice as much
 horizontally as vertically. The floor takes a 512x512 square crop.
+
+The mosaic walls of the ``walls="mosaic"`` arena (``assets/textures/mosaic/``) are, per
+wall, a 1536x512 grid of 12 x 4 tiles of 128x128 pixels (about 2070 pixels per metre
+on the 0.74 m x 0.25 m face: a tile is 6.2 cm, some 45 camera pixels across at 0.5 m),
+each tile a random square crop of one of twelve bundled photos times a random gain per
+colour channel, so that no two places on the walls look alike. A tile whose mean
+colour is a colour of the goal (a yellow or amber) or the obstacle (a blue), within
+``MOSAIC_HUE_MARGIN`` of their hues and more saturated than ``MOSAIC_GREY_CHROMA``, is
+drawn again, so the goal and the obstacle still read as themselves.
 """
 
 from __future__ import annotations
@@ -25,9 +34,17 @@ from pathlib import Path
 import numpy as np
 import skimage.data
 from PIL import Image
+from skimage.color import rgb2lab
 from skimage.transform import resize
 
-from sim.arena import TEXTURE_DIR
+from sim.arena import (
+    CHECKER_DARK_RGB,
+    GOAL_RGBA,
+    OBSTACLE_RGBA,
+    TEXTURE_DIR,
+    WALL_SIDES,
+    wall_texture,
+)
 
 
 @dataclass(frozen=True)
@@ -85,14 +102,155 @@ TEXTURES = (
 )
 
 
+@dataclass(frozen=True)
+class TilePhoto:
+    """A photo the mosaic walls cut their tiles from."""
+
+    photo: str
+    """Name of the ``skimage.data`` function that loads the photo."""
+    credit: str
+    """Author and licence as scikit-image documents them."""
+    inset: float = 0.0
+    """Fraction of each side left out of the crops (the retina's dark corners)."""
+
+
+MOSAIC_PHOTOS = (
+    TilePhoto("astronaut", "Astronaut Eileen Collins, NASA Great Images database; public domain."),
+    TilePhoto(
+        "coffee",
+        "Coffee cup, courtesy of Pikolo Espresso Bar; CC0 by the photographer, Rachel Michetti.",
+    ),
+    TilePhoto("chelsea", "Chelsea the cat; CC0 by the photographer, Stefan van der Walt."),
+    TilePhoto("rocket", "Falcon 9 launching DSCOVR, by SpaceX; released into the public domain."),
+    TilePhoto("camera", "Grey-level camera photo; CC0 by the photographer, Lav Varshney."),
+    TilePhoto(
+        "coins",
+        "Greek coins from Pompeii, Brooklyn Museum Collection; no known copyright restrictions.",
+    ),
+    TilePhoto(
+        "cell",
+        "Cell floating in saline, a quantitative phase image (Paul Müller et al.); CC0.",
+    ),
+    TilePhoto(
+        "immunohistochemistry",
+        "IHC staining of colonic glands, Center for Microscopy And Molecular Imaging; "
+        "no known copyright restrictions.",
+    ),
+    TilePhoto(
+        "retina",
+        "Fundus photograph of a normal left eye, Mikael Häggström (Wikimedia Commons); CC0.",
+        inset=0.2,
+    ),
+    TilePhoto("brick", "Bricks25 from CC0Textures (grey crop by scikit-image); CC0."),
+    TilePhoto("grass", "Grass 01 by linolafett (DeviantArt; grey crop by scikit-image); CC0."),
+    TilePhoto(
+        "clock",
+        "Motion-blurred wall clock; public domain by the photographer, Stefan van der Walt.",
+    ),
+)
+MOSAIC_GRID = (12, 4)
+"""Tiles per wall, (across, up)."""
+MOSAIC_TILE = 128
+"""Side of a tile in pixels: a wall texture is 1536x512."""
+MOSAIC_CROP = (0.15, 0.45)
+"""Side of a tile's square crop, as a fraction of its photo's shorter side (uniform)."""
+MOSAIC_GAIN = (0.6, 1.4)
+"""Range of the random gain on each colour channel of a tile (uniform)."""
+MOSAIC_HUE_MARGIN = 30.0
+"""Least CIELAB hue difference (degrees) of a saturated tile's mean colour from the goal's
+yellow and amber and the obstacle's blue (hue, not distance: the light darkens a wall
+and the goal alike, which moves L* but keeps the hue)."""
+MOSAIC_GREY_CHROMA = 15.0
+"""A tile's mean colour of at most this CIELAB chroma is grey enough to take any hue."""
+MOSAIC_LIGHTNESS = (20.0, 92.0)
+"""Range of a tile's mean L*: no near-black tile (the deep field, the retina's rim)."""
+MOSAIC_SEED = 8
+
+
+def _rgb_photo(name: str) -> np.ndarray:
+    photo = getattr(skimage.data, name)()
+    if photo.ndim == 2:
+        photo = np.stack([photo] * 3, axis=-1)
+    return photo[..., :3]
+
+
+def _hue_and_chroma(rgb: np.ndarray) -> tuple[float, float]:
+    """CIELAB hue (degrees) and chroma of one RGB colour in [0, 1]."""
+    _, a, b = rgb2lab(np.asarray(rgb, float).reshape(1, 1, 3))[0, 0]
+    return float(np.degrees(np.arctan2(b, a))), float(np.hypot(a, b))
+
+
+def _reserved_hues() -> np.ndarray:
+    """CIELAB hues (degrees) only the goal and the obstacle may show."""
+    colours = (GOAL_RGBA[:3], CHECKER_DARK_RGB, OBSTACLE_RGBA[:3])
+    return np.array([_hue_and_chroma(rgb)[0] for rgb in colours])
+
+
+def _draw_tile(
+    photo: np.ndarray, inset: float, reserved: np.ndarray, rng: np.random.Generator
+) -> np.ndarray | None:
+    """A random tile of ``photo``, or None if its mean colour has a hue of ``reserved``
+    (the goal's or the obstacle's) or is too dark or too light."""
+    rows, columns = photo.shape[:2]
+    row_low, column_low = round(inset * rows), round(inset * columns)
+    free_rows, free_columns = rows - 2 * row_low, columns - 2 * column_low
+    side = round(rng.uniform(*MOSAIC_CROP) * min(rows, columns))
+    row0 = row_low + int(rng.integers(free_rows - side + 1))
+    column0 = column_low + int(rng.integers(free_columns - side + 1))
+    crop = photo[row0 : row0 + side, column0 : column0 + side] * rng.uniform(*MOSAIC_GAIN, size=3)
+    mean = np.clip(crop, 0, 255).mean(axis=(0, 1)) / 255
+    hue, chroma = _hue_and_chroma(mean)
+    difference = np.abs((reserved - hue + 180) % 360 - 180)
+    if chroma > MOSAIC_GREY_CHROMA and difference.min() < MOSAIC_HUE_MARGIN:
+        return None
+    lightness = rgb2lab(mean.reshape(1, 1, 3))[0, 0, 0]
+    if not MOSAIC_LIGHTNESS[0] <= lightness <= MOSAIC_LIGHTNESS[1]:
+        return None
+    tile = resize(
+        crop, (MOSAIC_TILE, MOSAIC_TILE), order=3, anti_aliasing=True, preserve_range=True
+    )
+    return np.rint(np.clip(tile, 0, 255)).astype(np.uint8)
+
+
+def make_mosaics(seed: int = MOSAIC_SEED) -> dict[str, np.ndarray]:
+    """The mosaic wall textures: ``wall_texture(side, "mosaic")`` -> RGB ``uint8`` array.
+
+    Every wall holds ``MOSAIC_GRID`` tiles; each wall's tiles take the photos of
+    ``MOSAIC_PHOTOS`` in a fresh shuffled order, four times round, so every photo shows
+    four times on every wall, each time at another crop, scale and colour gain.
+    """
+    rng = np.random.default_rng(seed)
+    photos = [(_rgb_photo(source.photo), source.inset) for source in MOSAIC_PHOTOS]
+    reserved = _reserved_hues()
+    across, up = MOSAIC_GRID
+    textures = {}
+    for side in WALL_SIDES:
+        order = np.concatenate(
+            [rng.permutation(len(photos)) for _ in range(-(-across * up // len(photos)))]
+        )
+        wall = np.zeros((up * MOSAIC_TILE, across * MOSAIC_TILE, 3), np.uint8)
+        for index in range(across * up):
+            photo, inset = photos[order[index]]
+            for _ in range(1000):
+                tile = _draw_tile(photo, inset, reserved, rng)
+                if tile is not None:
+                    break
+            else:
+                raise RuntimeError(f"no admissible tile from {MOSAIC_PHOTOS[order[index]].photo}")
+            row, column = divmod(index, across)
+            wall[
+                row * MOSAIC_TILE : (row + 1) * MOSAIC_TILE,
+                column * MOSAIC_TILE : (column + 1) * MOSAIC_TILE,
+            ] = tile
+        textures[wall_texture(side, "mosaic")] = wall
+    return textures
+
+
 def make_texture(source: TextureSource) -> np.ndarray:
     """Return the texture of ``source`` as an RGB ``uint8`` array of shape (h, w, 3)."""
     if not 0.0 <= source.top <= 1.0:
         raise ValueError(f"crop top must lie in [0, 1], got {source.top!r}")
-    photo = getattr(skimage.data, source.photo)()
-    if photo.ndim == 2:
-        photo = np.stack([photo] * 3, axis=-1)
-    photo = photo[..., :3]
+    photo = _rgb_photo(source.photo)
     width, height = source.size
     rows, columns = photo.shape[:2]
     crop_columns = min(columns, round(rows * width / height))
@@ -125,6 +283,25 @@ def attribution_text() -> str:
     ]
     for source in TEXTURES:
         lines.append(f"| `{source.file_name}` | `{source.photo}` | {source.credit} |")
+    across, up = MOSAIC_GRID
+    files = ", ".join(f"`{wall_texture(side, 'mosaic')}`" for side in WALL_SIDES)
+    lines += [
+        "",
+        '## Mosaic walls (`walls="mosaic"`)',
+        "",
+        f"Files {files}.",
+        "",
+        f"Each is {across * MOSAIC_TILE}x{up * MOSAIC_TILE}, a grid of {across} x {up} tiles "
+        f"of {MOSAIC_TILE}x{MOSAIC_TILE}, each a random",
+        "square crop (bicubic) of one of the photos below times a random gain per colour",
+        f"channel in [{MOSAIC_GAIN[0]}, {MOSAIC_GAIN[1]}] (seed {MOSAIC_SEED}); "
+        "every photo shows on every wall.",
+        "",
+        "| Photo | Credit and licence |",
+        "| --- | --- |",
+    ]
+    for source in MOSAIC_PHOTOS:
+        lines.append(f"| `{source.photo}` | {source.credit} |")
     return "\n".join(lines) + "\n"
 
 
@@ -134,9 +311,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=TEXTURE_DIR, help="output folder")
     arguments = parser.parse_args(argv)
     outputs = {source.file_name: png_bytes(make_texture(source)) for source in TEXTURES}
+    outputs.update({name: png_bytes(image) for name, image in make_mosaics().items()})
     outputs["ATTRIBUTION.md"] = attribution_text().encode()
-    arguments.out.mkdir(parents=True, exist_ok=True)
     for name, data in outputs.items():
+        (arguments.out / name).parent.mkdir(parents=True, exist_ok=True)
         (arguments.out / name).write_bytes(data)
         print(f"wrote {arguments.out / name} ({len(data) / 1024:.0f} KiB)")
     return 0

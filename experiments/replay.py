@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from experiments.training import refuse
 from recording import RunLog, read_run
 from recording.channels import (
     EPISODE_TOPIC,
@@ -224,7 +226,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.scale < 1:
         parser.error(f"--scale must be a whole number >= 1, got {args.scale}")
 
-    run = read_run(args.run)
+    if args.video is not None:
+        folder = args.video.expanduser().parent
+        if not folder.is_dir() or not os.access(folder, os.W_OK):
+            refuse(f"--video {args.video}: {folder} is not a writable folder")
+    try:
+        run = read_run(args.run)
+    except ValueError as error:
+        refuse(error)
     print(summarize(run, args.run))
     if args.video is not None:
         written, n_frames = render_video(run, args.video, args.fps, args.scale)

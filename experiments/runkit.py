@@ -83,6 +83,11 @@ def training_parser(
         parser, AgentConfig, defaults=agent_defaults, title=f"agent ({agent_title} defaults)"
     )
     add_run_arguments(parser)
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the unfinished run in --out from its checkpoint and saved settings",
+    )
     return parser
 
 
@@ -167,63 +172,3 @@ def write_summary_file(path, summary) -> None:
 
 def agent_config(args) -> AgentConfig:
     return dataclass_from_args(AgentConfig, args)
-
-
-def train_and_record(task, config, learn, evaluate, leaf_labels, action_names, run=None, args=None, progress=False) -> dict:
-    """The shared body of a training script's ``train()``.
-
-    ``learn(task, config, callbacks, progress) -> (agent, env, wall_seconds)``,
-    ``evaluate(agent, env) -> dict`` and ``leaf_labels(agent, env) -> {leaf: text}``
-    are the task's own; this writes ``config.json``, records the MCAP log the flags
-    ask for, and saves the model, the tree picture, the learning curve and the summary.
-    """
-    recorder = None
-    if run is not None:
-        run.write_json("config.json", {"task": dataclasses.asdict(task), "agent": config.to_dict()})
-        if args is not None:
-            flat = {**dataclasses.asdict(task), **config.to_dict()}
-            recorder = make_recorder(args, run, flat, action_names=action_names)
-    try:
-        agent, env, wall = learn(task, config, [recorder] if recorder else [], progress)
-    finally:
-        if recorder is not None:
-            recorder.close()
-    summary = {**evaluate(agent, env), "wall_seconds": wall, "image_source": task.image_source}
-    if run is not None:
-        from experiments.plots import draw_tree, plot_learning_curve
-
-        agent.save(run.file("model.json"))
-        draw_tree(agent, run.file("tree.png"), leaf_labels(agent, env))
-        plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
-        run.write_json("summary.json", summary)
-    return summary
-
-
-def trainer(learn, evaluate, leaf_labels, action_names):
-    """A training script's ``train(task, config, run=None, args=None, progress=False) -> summary``:
-    :func:`train_and_record` with the task's own ``learn``, ``evaluate``, ``leaf_labels`` and
-    ``action_names(task) -> names``."""
-
-    def train(task, config, run: RunFolder | None = None, args=None, progress=False) -> dict:
-        """Learn on the task, evaluate, write the run folder; return the summary."""
-        return train_and_record(
-            task, config, learn, evaluate, leaf_labels, action_names(task), run, args, progress
-        )
-
-    return train
-
-
-def run_main(parser, task_class, script: str, train, keys, argv=None) -> dict:
-    """Parse the flags, run ``train(task, config, run, args, progress)``, print and save the summary."""
-    args = parser.parse_args(argv)
-    try:
-        task = dataclass_from_args(task_class, args)
-        config = agent_config(args)
-    except ValueError as error:
-        raise SystemExit(f"error: {error}") from error
-    run = RunFolder(args.out, script)
-    summary = train(task, config, run, args, progress=not args.quiet)
-    write_summary(args, run, summary)
-    print(" ".join(f"{k}={summary[k]:.3g}" if isinstance(summary[k], float) else f"{k}={summary[k]}" for k in keys))
-    print(f"run folder: {run.path}")
-    return summary

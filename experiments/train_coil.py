@@ -23,6 +23,7 @@ import time
 from dataclasses import dataclass
 
 from experiments import runkit
+from experiments.training import run_training_command
 from learner import AgentConfig
 from learner.measures import (
     leaf_numbers_per_class,
@@ -131,10 +132,6 @@ def class_labels(agent, env) -> dict[int, str]:
     return {leaf: ",".join(map(str, labels)) for leaf, labels in found.items()}
 
 
-train = runkit.trainer(
-    learn, evaluate, class_labels, lambda task: tuple(f"class {k}" for k in range(task.n_objects))
-)
-
 
 def build_parser() -> argparse.ArgumentParser:
     parser = runkit.training_parser(__doc__, RecognitionTask, RECOGNITION_DEFAULTS)
@@ -145,7 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> dict:
     keys = ("accuracy", "n_states", "n_nodes", "avg_depth", "phases", "sri", "wall_seconds")
-    return runkit.run_main(build_parser(), RecognitionTask, "recognition", train, keys, argv)
+    return run_training_command(
+        build_parser(), RecognitionTask, "recognition", evaluate, class_labels, lambda task: tuple(f"class {k}" for k in range(task.n_objects)), keys, argv
+    )
 
 
 if __name__ == "__main__":

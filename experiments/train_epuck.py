@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 import cv2
@@ -28,10 +27,10 @@ import numpy as np
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
 from experiments.plots import draw_tree, plot_learning_curve
+from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
-from learner.foa import valid_centre_ranges
 from learner.pruning import prune
-from sim.arena import CAMERA_HEIGHT, CAMERA_WIDTH, arena_description
+from sim.arena import arena_description
 from sim.epuck import ACTION_NAMES
 
 
@@ -93,60 +92,17 @@ def keep_the_better(agent, best_file: Path, env, task: EpuckTask):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = runkit.training_parser(__doc__, EpuckTask, EPUCK_AGENT_DEFAULTS, "e-puck")
-    parser.add_argument(
-        "--resume", action="store_true", help="continue from <out>/checkpoint.json (needs --out)"
-    )
     return parser
 
 
 def main(argv=None) -> dict:
-    args = build_parser().parse_args(argv)
-    if args.resume and args.out is None:
-        raise SystemExit("error: --resume needs --out, the run folder to continue")
-    try:
-        task = runkit.dataclass_from_args(EpuckTask, args)
-        config = runkit.agent_config(args)
-        valid_centre_ranges(CAMERA_WIDTH, CAMERA_HEIGHT, config.radius)  # before any work
-    except ValueError as error:
-        raise SystemExit(f"error: {error}") from error
-    run = runkit.RunFolder(args.out, "epuck")
+    training = TrainingRun(build_parser(), EpuckTask, "epuck", argv)
+    args, task, env, agent, run = training.args, training.task, training.env, training.agent, training.run
+    if training.resumed:
+        print(f"resuming {run.path}: {agent.tree_.n_leaves} states, {len(agent.curve_)} phases done")
+    recorder = training.make_recorder(arena=arena_description(), action_names=ACTION_NAMES)
     checkpoint = run.file("checkpoint.json")
-    env = task.make_env()
-    if args.resume:
-        if not checkpoint.exists():
-            raise SystemExit(f"error: nothing to resume: {checkpoint} does not exist")
-        try:
-            agent = SaccadeTreeAgent.load(checkpoint)
-        except ValueError as error:
-            raise SystemExit(f"error: {error}") from error
-        previous = json.loads(run.file("config.json").read_text())
-        elapsed_before = float(previous.get("elapsed_seconds", 0.0))
-        print(
-            f"resuming from {checkpoint}: {agent.tree_.n_leaves} states, {len(agent.curve_)} phases done"
-        )
-    else:
-        agent = SaccadeTreeAgent(config)
-        elapsed_before = 0.0
-    everything = {"task": asdict(task), "agent": agent.config.to_dict()}
-    run.write_json("config.json", everything)
-    recorder = runkit.make_recorder(
-        args,
-        run,
-        {**asdict(task), **agent.config.to_dict()},
-        arena=arena_description(),
-        action_names=ACTION_NAMES,
-        resume=args.resume,
-    )
     started = time.perf_counter()
-
-    def save_checkpoint(learning_agent):
-        learning_agent.save(checkpoint)
-        run.write_json(
-            "config.json",
-            {**everything, "elapsed_seconds": elapsed_before + time.perf_counter() - started},
-        )
-        if recorder is not None:
-            recorder.flush()
 
     best_file = run.file("best.json")  # the best policy phase's model so far, kept across --resume
     if not args.resume:
@@ -159,15 +115,8 @@ def main(argv=None) -> dict:
         return success
 
     try:
-        agent.learn(
-            env,
-            callbacks=[recorder] if recorder else [],
-            progress=not args.quiet,
-            resume=args.resume,
-            on_iteration=save_checkpoint,
-            evaluate=phase_success if task.phase_eval_starts else None,
-        )
-        training_seconds = elapsed_before + time.perf_counter() - started
+        training.learn(not args.quiet, phase_success if task.phase_eval_starts else None)
+        training_seconds = training.elapsed()
         training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
         kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
         if task.keep_best and task.phase_eval_starts and best_file.exists():

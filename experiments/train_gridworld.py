@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 from experiments import runkit
+from experiments.training import run_training_command
 from learner import AgentConfig
 from learner.evaluation import policy_optimality
 from learner.measures import (
@@ -58,6 +59,8 @@ class GridworldTask:
 
     def __post_init__(self):
         agent_class(self.method)  # a ValueError naming the known methods
+        if isinstance(self.max_episode_steps, bool) or self.max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1, got {self.max_episode_steps!r}")
 
     def make_env(self):
         from gymnasium.wrappers import TimeLimit
@@ -141,10 +144,6 @@ def evaluate(agent, env) -> dict:
     }
 
 
-train = runkit.trainer(
-    learn, evaluate, cell_labels, lambda task: VisualGridworldEnv.ACTION_NAMES
-)
-
 
 def build_parser() -> argparse.ArgumentParser:
     return runkit.training_parser(__doc__, GridworldTask)
@@ -152,7 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> dict:
     keys = ("n_states", "avg_depth", "phases", "policy_optimal_fraction", "mean_greedy_return", "converged", "wall_seconds")
-    return runkit.run_main(build_parser(), GridworldTask, "gridworld", train, keys, argv)
+    return run_training_command(
+        build_parser(), GridworldTask, "gridworld", evaluate, cell_labels, lambda task: VisualGridworldEnv.ACTION_NAMES, keys, argv
+    )
 
 
 if __name__ == "__main__":

@@ -139,6 +139,8 @@ class SaccadeTreeAgent:
         )
         if not self.is_fitted:
             self._initialize(env, codebook)
+        else:
+            self.check_env(env)
         if not resume or self.call_iteration_ is None:
             self.call_iteration_ = 0
             self.visits_ = Counter()
@@ -174,6 +176,26 @@ class SaccadeTreeAgent:
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
         self.call_iteration_ = None
         return self
+
+    def check_env(self, env) -> None:
+        """Refuse an env other than the kind the model was learned on: a ValueError naming
+        both action sets (count and names) or both image shapes."""
+        self._require_fitted()
+        names = _action_names(env)
+        if names != self.action_names_:
+            raise ValueError(
+                f"the model was learned on {len(self.action_names_)} actions {self.action_names_}, "
+                f"this env has {len(names)}: {names}; use a model learned on this env"
+            )
+        space = env.observation_space
+        if hasattr(space, "spaces"):
+            space = space.spaces.get(self.config.observation_key)
+        shape = tuple(getattr(space, "shape", None) or ())
+        if shape and shape != self.image_shape_:
+            raise ValueError(
+                f"the model was learned on images of shape {self.image_shape_}, this env gives "
+                f"{shape}; use a model learned on this env"
+            )
 
     def begin_episode(self) -> None:
         """Forget the history: the next :meth:`act` starts an episode."""
@@ -338,8 +360,7 @@ class SaccadeTreeAgent:
             raise ValueError("the codebook passed to learn() is not fitted")
         self.codebook_ = codebook
         self.image_shape_ = tuple(image.shape)
-        names = getattr(env.unwrapped, "ACTION_NAMES", None)
-        self.action_names_ = tuple(names) if names else tuple(f"action {a}" for a in range(space.n))
+        self.action_names_ = _action_names(env)
         self._build_perception()
         self.extractor_.check_image(image)
         self.tree_ = SaccadeTree()
@@ -611,3 +632,12 @@ def _with_subclasses(cls):
     yield cls
     for subclass in cls.__subclasses__():
         yield from _with_subclasses(subclass)
+
+
+def _action_names(env) -> tuple:
+    """The env's action names (its ``ACTION_NAMES``), else ``action 0``, ``action 1``, ..."""
+    space = env.action_space
+    if not hasattr(space, "n"):
+        raise ValueError(f"Saccade-Tree needs a discrete action space, got {space}")
+    names = getattr(env.unwrapped, "ACTION_NAMES", None)
+    return tuple(names) if names else tuple(f"action {a}" for a in range(int(space.n)))

@@ -78,7 +78,7 @@ class Anchor:
     """Image pixels read to find it."""
 
     def place(self, dx: float, dy: float, xs: range, ys: range) -> tuple[int, int]:
-        """The FOA centre at offset ``(dx, dy)`` in this anchor's frame, clipped into ``xs`` x ``ys``."""
+        """The FOA centre at offset ``(dx, dy)`` in this frame, clipped into ``xs`` and ``ys``."""
         cos, sin = math.cos(self.angle), math.sin(self.angle)
         x = self.x + self.scale * (cos * dx - sin * dy)
         y = self.y + self.scale * (sin * dx + cos * dy)
@@ -210,6 +210,8 @@ def find_anchor(image: np.ndarray, similarity: bool = False) -> Anchor:
     if not similarity:
         return Anchor(float(x), float(y), pixels=int(pixels))
     patch = _patch(image, x, y, max(1, step // 4))
-    scale = min(max(characteristic_sigma(patch) / REFERENCE_SIGMA, SCALE_LIMITS[0]), SCALE_LIMITS[1])
+    scale = min(
+        max(characteristic_sigma(patch) / REFERENCE_SIGMA, SCALE_LIMITS[0]), SCALE_LIMITS[1]
+    )
     angle = dominant_orientation(patch)
     return Anchor(float(x), float(y), float(scale), float(angle), int(pixels + patch.size))

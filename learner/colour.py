@@ -12,6 +12,19 @@ fitted on discs sampled from the codebook images (the sample ``Q`` of section
 II.A). It stays local: ``pi r^2`` pixels a FOA, never a full-image pass. The
 mean colour tells the goal's yellow from the obstacle's blue, a wall's photo and
 the grey gravel floor; the spread of lightness tells texture from a flat face.
+
+The joint colour and gradient word (``gradient=True``, extractor
+``colour-gradient``) appends a description of the disc's edges to ``phi``:
+
+    psi(FOA) = (h_1 .. h_8, mean |grad L*|),
+
+``h_k`` the magnitude-weighted histogram of the unsigned orientations of the
+gradient of L* (8 bins of 22.5 degrees, as a HOG cell's, Dalal and Triggs 2005),
+divided by the disc's total gradient magnitude plus one L* unit a pixel (so that
+a flat disc's faint gradients give a histogram near zero, not a random one).
+The gradient is a 3x3 Sobel of the same ``(2r+1)^2`` crop (scaled to L* units a
+pixel, borders reflected inside the crop): still local. Two discs of the same
+mean colour, one striped and one flat, then read different words.
 """
 
 from __future__ import annotations
@@ -25,6 +38,10 @@ from threadpoolctl import threadpool_limits
 
 N_FEATURES = 4
 """Components of ``phi``: mean L*, a*, b* and the standard deviation of L*."""
+N_ORIENTATIONS = 8
+"""Bins of ``psi``'s histogram of unsigned gradient orientations (22.5 degrees each)."""
+N_GRADIENT_FEATURES = N_ORIENTATIONS + 1
+"""Components of ``psi``: the orientation histogram and the mean gradient magnitude."""
 
 
 def disc_mask(radius: int) -> np.ndarray:
@@ -33,8 +50,23 @@ def disc_mask(radius: int) -> np.ndarray:
     return offsets[None, :] ** 2 + offsets[:, None] ** 2 <= radius * radius
 
 
-def colour_features(image: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.ndarray:
-    """``phi`` of the FOA centred at ``(x, y)``; ``mask`` is :func:`disc_mask` of its radius.
+def gradient_features(lightness: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``psi`` of a FOA from its ``(2r+1)^2`` crop of 8-bit L*; ``mask`` is :func:`disc_mask`."""
+    gx = cv2.Sobel(lightness, cv2.CV_32F, 1, 0, ksize=3)[mask] / 8  # L* units a pixel
+    gy = cv2.Sobel(lightness, cv2.CV_32F, 0, 1, ksize=3)[mask] / 8
+    magnitude = np.hypot(gx, gy)
+    angle = np.arctan2(gy, gx) % np.pi  # unsigned: a dark-to-light edge is a light-to-dark one
+    bins = np.minimum((angle * (N_ORIENTATIONS / np.pi)).astype(np.int64), N_ORIENTATIONS - 1)
+    histogram = np.bincount(bins, weights=magnitude, minlength=N_ORIENTATIONS)
+    histogram /= magnitude.sum() + magnitude.size  # plus one L* unit a pixel: flat -> near 0
+    return np.array([*histogram, magnitude.mean()], dtype=np.float32)
+
+
+def colour_features(
+    image: np.ndarray, x: int, y: int, mask: np.ndarray, gradient: bool = False
+) -> np.ndarray:
+    """``phi`` of the FOA centred at ``(x, y)``, followed by ``psi`` if ``gradient``; ``mask``
+    is :func:`disc_mask` of its radius.
 
     The FOA must lie inside the image (``learner.foa.valid_centre_ranges``).
     """
@@ -42,12 +74,16 @@ def colour_features(image: np.ndarray, x: int, y: int, mask: np.ndarray) -> np.n
     crop = image[y - radius : y + radius + 1, x - radius : x + radius + 1]
     if crop.ndim == 2 or crop.shape[2] == 1:
         crop = cv2.cvtColor(np.ascontiguousarray(crop.reshape(crop.shape[:2])), cv2.COLOR_GRAY2RGB)
-    lab = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)[mask].astype(np.float32)
-    return np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
+    lab_crop = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)
+    lab = lab_crop[mask].astype(np.float32)
+    colour = np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
+    if not gradient:
+        return colour
+    return np.concatenate([colour, gradient_features(np.ascontiguousarray(lab_crop[:, :, 0]), mask)])
 
 
 class ColourCodebook:
-    """k-means centres of FOA colour features ``phi``: ``|T|`` colour words.
+    """k-means centres of FOA colour features ``phi`` (and ``psi`` if ``gradient``): ``|T|`` words.
 
     Parameters
     ----------
@@ -60,11 +96,21 @@ class ColourCodebook:
         Disc centres drawn uniformly per codebook image.
     seed : int
         Seeds the disc sample and k-means.
+    gradient : bool
+        Append ``psi``, the disc's gradient orientations and magnitude, to ``phi``: the
+        joint colour and gradient word (extractor ``colour-gradient``).
     """
 
     kind = "colour"
 
-    def __init__(self, n_codewords: int = 8, radius: int = 10, samples_per_image: int = 40, seed: int = 0):
+    def __init__(
+        self,
+        n_codewords: int = 8,
+        radius: int = 10,
+        samples_per_image: int = 40,
+        seed: int = 0,
+        gradient: bool = False,
+    ):
         if int(n_codewords) != n_codewords or n_codewords < 1:
             raise ValueError(f"n_codewords must be a whole number >= 1, got {n_codewords!r}")
         if int(radius) != radius or radius < 1:
@@ -73,6 +119,8 @@ class ColourCodebook:
         self.radius = int(radius)
         self.samples_per_image = int(samples_per_image)
         self.seed = int(seed)
+        self.gradient = bool(gradient)
+        self.n_features = N_FEATURES + N_GRADIENT_FEATURES * self.gradient
         self.mask = disc_mask(self.radius)
         self.centers_: np.ndarray | None = None
         self.scale_: np.ndarray | None = None
@@ -83,7 +131,7 @@ class ColourCodebook:
         return self.n_codewords
 
     def features(self, image: np.ndarray, x: int, y: int) -> np.ndarray:
-        return colour_features(image, x, y, self.mask)
+        return colour_features(image, x, y, self.mask, self.gradient)
 
     def fit(self, images: Iterable[np.ndarray]) -> ColourCodebook:
         """Cluster ``phi`` of discs drawn uniformly over ``images`` into ``n_codewords`` words."""
@@ -114,7 +162,7 @@ class ColourCodebook:
         """Nearest centre of each row of standardised ``features``."""
         if self.centers_ is None:
             raise RuntimeError("the colour codebook is not fitted: call fit(images) first")
-        scaled = np.asarray(features, dtype=np.float32).reshape(-1, N_FEATURES) / self.scale_
+        scaled = np.asarray(features, dtype=np.float32).reshape(-1, self.n_features) / self.scale_
         distances = ((scaled[:, None, :] - self.centers_[None, :, :]) ** 2).sum(axis=2)
         return np.argmin(distances, axis=1)
 
@@ -127,19 +175,27 @@ class ColourCodebook:
             "radius": self.radius,
             "samples_per_image": self.samples_per_image,
             "seed": self.seed,
+            "gradient": self.gradient,
             "centers": self.centers_.tolist(),
             "scale": self.scale_.tolist(),
         }
 
     @classmethod
     def from_dict(cls, data: dict) -> ColourCodebook:
-        codebook = cls(data["n_codewords"], data["radius"], data["samples_per_image"], data["seed"])
+        codebook = cls(
+            data["n_codewords"],
+            data["radius"],
+            data["samples_per_image"],
+            data["seed"],
+            data.get("gradient", False),  # models saved before gradient words are colour only
+        )
         centers = np.asarray(data["centers"], dtype=np.float32)
         scale = np.asarray(data["scale"], dtype=np.float32)
-        if centers.shape != (codebook.n_codewords, N_FEATURES) or scale.shape != (N_FEATURES,):
+        n = codebook.n_features
+        if centers.shape != (codebook.n_codewords, n) or scale.shape != (n,):
             raise ValueError(
-                f"colour codebook centers must have shape ({codebook.n_codewords}, {N_FEATURES}) "
-                f"and scale ({N_FEATURES},), got {centers.shape} and {scale.shape}"
+                f"colour codebook centers must have shape ({codebook.n_codewords}, {n}) "
+                f"and scale ({n},), got {centers.shape} and {scale.shape}"
             )
         codebook.centers_, codebook.scale_ = centers, scale
         return codebook

@@ -26,7 +26,8 @@ class AgentConfig:
     """``|T|``, k-means clusters of SIFT descriptors (section II.A); EMPTY is one more value."""
     extractor: str = "f2"
     """What gives a FOA its word: the keypoint nearest the centre (``f1``) or the strongest one
-    (``f2``) of eq. 1, or the FOA disc's ``colour`` (:mod:`learner.colour`, never EMPTY)."""
+    (``f2``) of eq. 1, or the FOA disc's ``colour`` (:mod:`learner.colour`, never EMPTY), or its
+    colour joined with a histogram of its gradient orientations (``colour-gradient``)."""
     candidate_mode: str = "random"
     """``random`` FOAs, or ``relative`` to the end of the saccade that led to the leaf (section II.D)."""
     relative_step: int = 0
@@ -116,6 +117,7 @@ class AgentConfig:
             "min_child_items",
             "relative_step",
             "max_settle_phases",
+            "seed",
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 0:

@@ -25,7 +25,10 @@ class Rollout:
 
 
 def greedy_rollout(agent, env, reset_options=None, seed=None, max_steps=200) -> Rollout:
-    """Run the agent's greedy policy for one episode (history reset at the start)."""
+    """Run the agent's greedy policy for one episode (history reset at the start); a learned
+    agent first checks that ``env`` is the kind it was learned on (``check_env``)."""
+    if hasattr(agent, "check_env"):
+        agent.check_env(env)
     observation, info = env.reset(seed=seed, options=reset_options)
     agent.begin_episode()
     infos, actions, total, reward, terminated = [], [], 0.0, 0.0, False

@@ -13,7 +13,10 @@ Its descriptor maps to the nearest codeword; with no keypoint in the FOA the
 word is ``EMPTY`` (``n_codewords``). The e-puck's default is the third word,
 
 - ``colour``: the colour word of :mod:`learner.colour` (mean colour and lightness
-  spread of the FOA disc, never EMPTY), for renders where keypoints are scarce.
+  spread of the FOA disc, never EMPTY), for renders where keypoints are scarce;
+- ``colour-gradient``: the same disc's colour joined with a histogram of its
+  gradient orientations and its mean gradient magnitude (:mod:`learner.colour`),
+  so texture as well as colour tells words apart.
 
 The cost is O(pi r^2) pixels per FOA, never a full-image pass (section IV).
 Anchored saccades add one anchor per image (:mod:`learner.anchor`: a saliency map
@@ -34,13 +37,15 @@ from learner.codebook import Codebook, to_gray
 from learner.colour import ColourCodebook
 
 KEYPOINT_EXTRACTORS = ("f1", "f2")
-EXTRACTORS = (*KEYPOINT_EXTRACTORS, "colour")
+COLOUR_EXTRACTORS = ("colour", "colour-gradient")
+EXTRACTORS = (*KEYPOINT_EXTRACTORS, *COLOUR_EXTRACTORS)
 
 
 def make_codebook(config) -> Codebook | ColourCodebook:
     """The unfitted codebook the ``extractor`` of an :class:`AgentConfig` reads words from."""
-    if config.extractor == "colour":
-        return ColourCodebook(config.n_codewords, config.radius, seed=config.seed)
+    if config.extractor in COLOUR_EXTRACTORS:
+        gradient = config.extractor == "colour-gradient"
+        return ColourCodebook(config.n_codewords, config.radius, seed=config.seed, gradient=gradient)
     return Codebook(config.n_codewords, config.codebook_max_descriptors, config.seed)
 
 
@@ -74,9 +79,10 @@ class FoaExtractor:
         The fitted codebook of section II.A.
     radius : int
         FOA radius ``r`` in pixels.
-    extractor : {"f1", "f2", "colour"}
-        Which keypoint inside the FOA gives the word (eq. 1), or the FOA's colour
-        (``codebook`` is then a :class:`learner.colour.ColourCodebook`).
+    extractor : {"f1", "f2", "colour", "colour-gradient"}
+        Which keypoint inside the FOA gives the word (eq. 1), or the FOA's colour, or its
+        colour and gradients (``codebook`` is then a :class:`learner.colour.ColourCodebook`
+        fitted with ``gradient`` for ``colour-gradient``).
     margin : int
         Extra pixels cropped around the FOA so that SIFT can detect keypoints
         near the circle's edge (it ignores a border and needs a window).
@@ -99,12 +105,18 @@ class FoaExtractor:
             raise ValueError(f"extractor must be one of {EXTRACTORS}, got {extractor!r}")
         if margin < 0:
             raise ValueError(f"margin must be >= 0, got {margin!r}")
-        if (extractor == "colour") != isinstance(codebook, ColourCodebook):
+        colour = extractor in COLOUR_EXTRACTORS
+        if colour != isinstance(codebook, ColourCodebook):
             raise ValueError(
-                f"extractor {extractor!r} needs a {'colour' if extractor == 'colour' else 'SIFT'} "
+                f"extractor {extractor!r} needs a {'colour' if colour else 'SIFT'} "
                 f"codebook, got a {type(codebook).__name__}"
             )
-        if extractor == "colour" and codebook.radius != int(radius):
+        if colour and codebook.gradient != (extractor == "colour-gradient"):
+            raise ValueError(
+                f"extractor {extractor!r} needs a colour codebook "
+                f"{'with' if extractor == 'colour-gradient' else 'without'} gradient features"
+            )
+        if colour and codebook.radius != int(radius):
             raise ValueError(
                 f"the colour codebook was fitted on FOAs of radius {codebook.radius}, not {radius}"
             )
@@ -167,7 +179,9 @@ class FoaExtractor:
         self.empty_words += word == self.codebook.empty
         return word
 
-    def anchor(self, image: np.ndarray, similarity: bool = False, key: tuple | None = None) -> Anchor:
+    def anchor(
+        self, image: np.ndarray, similarity: bool = False, key: tuple | None = None
+    ) -> Anchor:
         """The salient anchor of ``image`` (:func:`learner.anchor.find_anchor`), its pixels and
         seconds counted in the cost counters."""
         if self.cache_size and key is not None:
@@ -213,7 +227,7 @@ class FoaExtractor:
             self._cache.popitem(last=False)
 
     def _compute(self, image: np.ndarray, x: int, y: int) -> int:
-        if self.extractor == "colour":
+        if self.extractor in COLOUR_EXTRACTORS:
             self.n_extractions += 1
             self.pixels_processed += self.codebook.mask.size
             return int(self.codebook.predict(self.codebook.features(image, x, y))[0])

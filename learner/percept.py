@@ -53,7 +53,8 @@ class Percept:
 
     def anchored_centre(self, dx: int, dy: int, similarity: bool = False) -> tuple[int, int]:
         """The FOA centre at offset ``(dx, dy)`` from the anchor, kept inside the image."""
-        xs, ys = valid_centre_ranges(self.image.shape[1], self.image.shape[0], self.extractor.radius)
+        height, width = self.image.shape[:2]
+        xs, ys = valid_centre_ranges(width, height, self.extractor.radius)
         return self.anchor(similarity).place(dx, dy, xs, ys)
 
     def bag_of_words(self) -> frozenset[int]:

@@ -21,9 +21,11 @@ images barely compress either way. ``benchmarks/recording_overhead.py``
 measures the cost.
 
 Robustness: the writer is flushed (the pending images logged, the open chunk
-finished and written to the file) at every episode end and phase end, so a run
-killed even with SIGKILL leaves a file from which every flushed episode reads
-back; only the episode in progress may be lost. Such a file has no footer:
+finished and written to the file) at the end of every episode recorded in full
+and at every phase end, and the ends of metrics-only episodes (``log_every``) at
+least every 5 s, so a run killed even with SIGKILL leaves a file from which every
+flushed episode reads back; only the episode in progress, and metrics-only
+episode ends of the last few seconds, may be lost. Such a file has no footer:
 :func:`recording.read_run` reads it anyway, and
 ``pymcap-cli recover RUN.mcap FIXED.mcap`` rewrites it as a complete file. Use
 the recorder as a context manager (or call :meth:`close` in ``finally``) so
@@ -39,6 +41,7 @@ import json
 import math
 import queue
 import threading
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -104,6 +107,8 @@ _PLANE_THICKNESS = 0.001
 
 #: Images queued for the encoder thread at most.
 _PENDING_IMAGES = 16
+#: Episode ends without recorded decisions are flushed together, at most this often (s).
+_METRICS_FLUSH_SECONDS = 5.0
 
 _FOA_COLOR = Color(r=1.0, g=0.85, b=0.0, a=1.0)
 _SCANPATH_COLOR = Color(r=0.0, g=0.9, b=1.0, a=1.0)
@@ -204,6 +209,7 @@ class McapRecorder(Callback):
         self._encode_params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
         self._scene_episode: int | None = None
         self._closed = False
+        self._last_flush = time.monotonic()
         # Images waiting for the encoder thread; bounded so that a slow encoder slows the learner
         # down instead of filling the memory.
         self._pending: queue.Queue = queue.Queue(maxsize=_PENDING_IMAGES)
@@ -288,12 +294,14 @@ class McapRecorder(Callback):
     def flush(self) -> None:
         """Log the pending images, finish the open chunk and write it to the file.
 
-        Done at every episode and phase end.
+        Done at every phase end, at the end of every episode recorded in full, and
+        for metrics-only episode ends at least every ``_METRICS_FLUSH_SECONDS``.
         """
         self._check_open()
         self._pending.join()
         self._raise_encoder_error()
         self._writer.flush()
+        self._last_flush = time.monotonic()
 
     def _check_open(self) -> None:
         if self._closed:
@@ -379,7 +387,12 @@ class McapRecorder(Callback):
         self._log_json(STEP_TOPIC, step, time_ns)
 
     def on_episode_end(self, event: EpisodeEvent) -> None:
-        """Log the episode's length, return and success, then flush."""
+        """Log the episode's length, return and success; flush if it was recorded in full.
+
+        The end of an episode whose decisions were not recorded (``log_every``) is a
+        single small message: such ends are flushed together, at least every
+        ``_METRICS_FLUSH_SECONDS``, instead of one tiny chunk each.
+        """
         self._check_open()
         self._log_json(
             EPISODE_TOPIC,
@@ -395,7 +408,11 @@ class McapRecorder(Callback):
             ),
             int(event.time_ns),
         )
-        self.flush()
+        if (
+            self.wants_full_episode(event.episode)
+            or time.monotonic() - self._last_flush >= _METRICS_FLUSH_SECONDS
+        ):
+            self.flush()
 
     def on_tree_change(self, time_ns: int, tree: dict) -> None:
         """Log the tree's JSON form as the message itself (not wrapped)."""

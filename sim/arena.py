@@ -7,7 +7,8 @@ Here (docs/epuck.md, "The arena"):
 
 - interior 0.7 m x 0.7 m, centred on the origin; walls 0.25 m high and 0.02 m thick,
   each carrying one photo (``assets/textures/wall_*.png``, a 2:1 crop shown on a
-  0.74 m x 0.25 m face), the floor another;
+  0.74 m x 0.25 m face), the floor another; or, with ``walls="mosaic"``, each wall a
+  grid of 12 x 4 distinct natural-image tiles (``assets/textures/mosaic/wall_*.png``);
 - the obstacle, 0.1 m x 0.1 m x 0.12 m (tall), in the middle;
 - the goal, 0.2 m x 0.2 m x 0.045 m (low, lower than the robot's 0.048 m top), flush
   in the +x/+y corner, in a yellow/amber checkerboard (plain yellow gives SIFT almost
@@ -96,6 +97,29 @@ HOME_POSE = (-0.2, -0.2, math.pi / 4)
 """(x, y, yaw) of the ``home`` keyframe: a free corner, facing the obstacle."""
 
 
+WALL_STYLES = ("photos", "mosaic")
+"""What the walls show: ``"photos"`` (the default), one photo per wall; ``"mosaic"``, per
+wall a grid of distinct tiles cut from many photos, each with its own colour gain
+(experiments/make_textures.py; docs/epuck.md, "The arena")."""
+WALL_SIDES = ("north", "east", "south", "west")
+MOSAIC_SUBDIR = "mosaic"
+"""Folder of the mosaic walls' textures under ``assets/textures/``."""
+
+
+def check_walls(walls: str) -> str:
+    """Return ``walls`` if it names a wall style of ``WALL_STYLES``, else raise ValueError."""
+    if walls not in WALL_STYLES:
+        raise ValueError(f"walls must be one of {WALL_STYLES}, got {walls!r}")
+    return walls
+
+
+def wall_texture(side: str, walls: str = "photos") -> str:
+    """The PNG, relative to ``assets/textures/``, of the wall on ``side`` in style ``walls``."""
+    check_walls(walls)
+    name = f"wall_{side}.png"
+    return name if walls == "photos" else f"{MOSAIC_SUBDIR}/{name}"
+
+
 @dataclass(frozen=True)
 class ArenaObject:
     """A static part of the arena, in the terms :func:`arena_description` reports."""
@@ -115,13 +139,13 @@ class ArenaObject:
     checkerboard, or None."""
 
 
-def _walls() -> tuple[ArenaObject, ...]:
+def _walls(walls: str) -> tuple[ArenaObject, ...]:
     # Every wall is the same box turned by its yaw so that its local -y face, where
     # MuJoCo shows a 2-D texture upright and unmirrored, faces into the arena.
     half = ARENA_SIZE / 2 + WALL_THICKNESS / 2
     length = ARENA_SIZE + 2 * WALL_THICKNESS
     size = (length, WALL_THICKNESS, WALL_HEIGHT)
-    placements = {
+    placements = {  # in the order of WALL_SIDES
         "north": ((0.0, half), 0.0),
         "east": ((half, 0.0), -math.pi / 2),
         "south": ((0.0, -half), math.pi),
@@ -135,14 +159,16 @@ def _walls() -> tuple[ArenaObject, ...]:
             size=size,
             yaw=yaw,
             rgba=(1.0, 1.0, 1.0, 1.0),
-            texture=f"wall_{side}.png",
+            texture=wall_texture(side, walls),
         )
         for side, ((x, y), yaw) in placements.items()
     )
 
 
-def arena_objects() -> tuple[ArenaObject, ...]:
-    """The floor, the four walls, the obstacle and the goal."""
+def arena_objects(walls: str = "photos") -> tuple[ArenaObject, ...]:
+    """The floor, the four walls (in style ``walls``, of ``WALL_STYLES``), the obstacle and
+    the goal."""
+    check_walls(walls)
     floor_side = ARENA_SIZE + 2 * WALL_THICKNESS
     floor = ArenaObject(
         "floor",
@@ -172,7 +198,7 @@ def arena_objects() -> tuple[ArenaObject, ...]:
         (1.0, 1.0, 1.0, 1.0),
         CHECKER,
     )
-    return (floor, *_walls(), obstacle, goal, *_posters())
+    return (floor, *_walls(walls), obstacle, goal, *_posters())
 
 
 def _posters() -> tuple[ArenaObject, ...]:
@@ -244,14 +270,20 @@ def home_qpos() -> list[float]:
     return [x, y, 0.0, *_yaw_quaternion(yaw), 0.0, 0.0]
 
 
-def build_arena():
+def build_arena(walls: str = "photos"):
     """Compose the arena and the attached e-puck as a ``dm_control.mjcf`` model.
+
+    Parameters
+    ----------
+    walls : str
+        What the walls show, one of ``WALL_STYLES``: ``"photos"`` (default) or ``"mosaic"``.
 
     Returns
     -------
     dm_control.mjcf.RootElement
         The arena; compile it with :func:`load_arena_model`.
     """
+    objects = arena_objects(walls)  # checks ``walls`` first
     import_mujoco()  # select the GL backend before dm_control imports mujoco
     from dm_control import mjcf
 
@@ -306,7 +338,7 @@ def build_arena():
         specular=0.0,
         shininess=0.0,
     )
-    for item in arena_objects():
+    for item in objects:
         geom_options = {"name": item.name, "type": item.shape, "rgba": list(item.rgba)}
         if item.name.startswith("goal_poster_"):
             geom_options.update(contype=0, conaffinity=0)
@@ -357,8 +389,8 @@ def build_arena():
     return arena
 
 
-def load_arena_model():
-    """Compile the arena with the e-puck into a ``mujoco.MjModel``."""
+def load_arena_model(walls: str = "photos"):
+    """Compile the arena with the e-puck (walls in style ``walls``) into a ``mujoco.MjModel``."""
     mujoco = import_mujoco()
-    arena = build_arena()
+    arena = build_arena(walls)
     return mujoco.MjModel.from_xml_string(arena.to_xml_string(), assets=arena.get_assets())

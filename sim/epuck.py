@@ -17,6 +17,7 @@ from sim.arena import (
     ROBOT_CAMERA,
     ROBOT_PREFIX,
     arena_objects,
+    check_walls,
     load_arena_model,
 )
 from sim.rendering import import_mujoco
@@ -84,7 +85,8 @@ class EpuckServoEnv(gymnasium.Env):
     """Drive a simulated e-puck to the goal box, seeing the arena through its camera.
 
     The arena (``sim/arena.py``, paper section III.E and Fig. 8) is a 0.7 m x 0.7 m
-    room whose four walls and floor carry natural photos, with a tall blue obstacle
+    room whose four walls and floor carry natural photos (or, ``walls="mosaic"``,
+    walls of 12 x 4 distinct natural-image tiles), with a tall blue obstacle
     (0.1 m x 0.1 m x 0.12 m) in the middle and a low goal box (0.2 m x 0.2 m x
     0.045 m, yellow/amber checkerboard, with checkered posters on the two walls
     behind it) flush in the +x/+y corner. The robot is ``assets/epuck.xml`` (Webots
@@ -168,6 +170,9 @@ class EpuckServoEnv(gymnasium.Env):
             side sensors ps2/ps5); docs/epuck.md, "Sensing".
         step_reward : float
             Reward of a step that senses no hit, in [-1, 0]: a cost of time (default 0).
+        walls : str
+            What the walls show, of ``sim.arena.WALL_STYLES``: ``"photos"`` (default, one
+            photo per wall) or ``"mosaic"`` (12 x 4 distinct tiles per wall).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -180,6 +185,7 @@ class EpuckServoEnv(gymnasium.Env):
         forward_distance: float = 0.05,
         contact_sensors: tuple[str, ...] = CONTACT_SENSORS,
         step_reward: float = 0.0,
+        walls: str = "photos",
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -196,12 +202,13 @@ class EpuckServoEnv(gymnasium.Env):
             )
         if not -1.0 <= step_reward <= 0.0:
             raise ValueError(f"step_reward must lie in [-1, 0], got {step_reward!r}")
+        self.walls = check_walls(walls)
         self.render_mode = render_mode
         self.step_reward = float(step_reward)
         self.turn_angle = float(turn_angle)
         self.forward_distance = float(forward_distance)
 
-        self.model = load_arena_model()
+        self.model = load_arena_model(self.walls)
         self.data = mujoco.MjData(self.model)
         timestep = self.model.opt.timestep
         # Largest wheel speed <= MAX_WHEEL_SPEED that covers the move in whole steps.
@@ -233,12 +240,12 @@ class EpuckServoEnv(gymnasium.Env):
         self._chassis_geom = self.model.geom(f"{ROBOT_PREFIX}/chassis_collision").id
         self._boxes = [
             (item.position, item.size)
-            for item in arena_objects()
+            for item in arena_objects(self.walls)
             if item.name in ("obstacle", "goal")
         ]
         self._tall_geoms = {
             item.name: self.model.geom(item.name).id
-            for item in arena_objects()
+            for item in arena_objects(self.walls)
             if item.name.startswith("wall_") or item.name == "obstacle"
         }
 

@@ -5,10 +5,22 @@ module of :mod:`sim` that renders imports MuJoCo through :func:`import_mujoco`
 instead of ``import mujoco``. The backend is EGL (Mesa's llvmpipe on a machine
 without a GPU), falling back to OSMesa; when neither can create a
 context, :class:`RenderBackendError` says which Debian package to install.
+
+Mesa loads its driver (``swrast_dri.so``, llvmpipe) with ``RTLD_GLOBAL``, which puts
+its ``libLLVM-NN.so`` into the process's global symbol scope as soon as an EGL display
+is initialised (``dm_control.mjcf`` does that on import). A Python extension loaded
+later that carries its own copy of LLVM with exported symbols then binds to Mesa's LLVM
+instead of its own and crashes in its static initialisers: ``import triton`` (which
+PyTorch does when building an optimiser) segfaults. :func:`preload_llvm_extensions`
+loads such extensions (``triton``) first, ``RTLD_LOCAL``, so that each keeps its own
+LLVM; :func:`import_mujoco` calls it before anything loads Mesa. docs/reliability.md
+has the details.
 """
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
 import os
 import sys
 
@@ -17,6 +29,62 @@ _PACKAGES = {
     "egl": "libegl1 libgl1-mesa-dri (apt-get install libegl1 libgl1-mesa-dri)",
     "osmesa": "libosmesa6 (apt-get install libosmesa6)",
 }
+
+
+#: Extensions that link a private LLVM with exported symbols: (package, path of the library
+#: inside the package). Loaded before Mesa, so that Mesa's LLVM cannot interpose on them.
+_LLVM_EXTENSIONS = (("triton", ("_C", "libtriton.so")),)
+#: Set to ``0`` to skip :func:`preload_llvm_extensions`.
+PRELOAD_VARIABLE = "SACCADE_TREE_PRELOAD_LLVM"
+_preloaded: list[str] | None = None
+
+
+def _mesa_llvm_loaded() -> bool:
+    """Whether a ``libLLVM`` shared library (Mesa's) is mapped into this process."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as maps:
+            return any("/libLLVM" in line for line in maps)
+    except OSError:
+        return False
+
+
+def preload_llvm_extensions() -> list[str]:
+    """Load the installed LLVM-carrying extensions (``triton``) before Mesa; return their paths.
+
+    Only the shared library is loaded (``RTLD_NOW | RTLD_LOCAL``, about 0.05 s and 75 MB of
+    resident memory for triton), not the Python package; a later ``import triton`` reuses
+    it. If Mesa's LLVM is already loaded (MuJoCo rendering was set up before
+    :mod:`sim`), ``RTLD_DEEPBIND`` keeps the library's own symbols first. Runs once; does
+    nothing where the package is not installed, where it is already imported, or when
+    ``SACCADE_TREE_PRELOAD_LLVM=0``.
+    """
+    global _preloaded
+    if _preloaded is not None:
+        return _preloaded
+    _preloaded = []
+    if os.environ.get(PRELOAD_VARIABLE, "1") == "0":
+        return _preloaded
+    for package, relative in _LLVM_EXTENSIONS:
+        if package in sys.modules:
+            continue  # already loaded, before Mesa or not: nothing left to choose
+        try:
+            spec = importlib.util.find_spec(package)  # finds the package without importing it
+        except (ImportError, ValueError):
+            continue
+        for location in (spec.submodule_search_locations or []) if spec else []:
+            path = os.path.join(location, *relative)
+            if not os.path.isfile(path):
+                continue
+            flags = os.RTLD_NOW | os.RTLD_LOCAL
+            if _mesa_llvm_loaded():
+                flags |= getattr(os, "RTLD_DEEPBIND", 0)
+            try:
+                ctypes.CDLL(path, mode=flags)
+            except OSError:
+                continue  # a broken install: let the real import report it
+            _preloaded.append(path)
+            break
+    return _preloaded
 
 
 class RenderBackendError(RuntimeError):
@@ -44,6 +112,7 @@ def select_backend() -> str:
     A backend the user set explicitly is kept (and checked). Otherwise EGL is
     tried, then OSMesa.
     """
+    preload_llvm_extensions()  # before the probe's context loads Mesa
     requested = os.environ.get("MUJOCO_GL")
     if "mujoco" in sys.modules and requested:
         return requested
@@ -67,6 +136,7 @@ def select_backend() -> str:
 
 def import_mujoco():
     """Import and return :mod:`mujoco` with a working offscreen backend selected."""
+    preload_llvm_extensions()  # also when mujoco was imported first: Mesa loads later
     if "mujoco" not in sys.modules:
         select_backend()
     import mujoco

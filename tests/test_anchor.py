@@ -140,7 +140,9 @@ def test_candidates_are_offsets_from_the_anchor_within_reach(mode):
         WIDTH, HEIGHT, RADIUS, 8, mode, frame="anchored-similarity", reach=0.25
     )
     tests = generator.draw((), np.random.default_rng(0))
-    assert len(tests) == 8 and all(isinstance(t, AnchoredSaccadeTest) and t.similarity for t in tests)
+    assert len(tests) == 8 and all(
+        isinstance(t, AnchoredSaccadeTest) and t.similarity for t in tests
+    )
     assert all(abs(t.dx) <= WIDTH / 8 and abs(t.dy) <= HEIGHT / 8 for t in tests)
     if mode == "relative":  # the root's candidates surround the anchor itself
         assert all(np.hypot(t.dx, t.dy) == pytest.approx(2 * RADIUS, abs=1) for t in tests)

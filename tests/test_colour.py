@@ -87,3 +87,92 @@ def test_an_agent_with_colour_words_saves_and_loads_exactly(tmp_path):
     agent.begin_episode()
     loaded.begin_episode()
     assert loaded.decide(observation)[0] == agent.decide(observation)[0]
+
+
+def striped(size=60, period=8, horizontal=False, flat=False):
+    """A grey image of mean 128: flat, or stripes of 96 and 160, ``period`` pixels a pair."""
+    image = np.full((size, size, 3), 128, np.uint8)
+    if not flat:
+        dark = (np.arange(size) % period) < period // 2
+        if horizontal:
+            image[dark, :] = 96
+            image[~dark, :] = 160
+        else:
+            image[:, dark] = 96
+            image[:, ~dark] = 160
+    return image
+
+
+def test_gradient_features_have_their_shape_and_read_only_the_disc():
+    from learner.colour import N_FEATURES, N_GRADIENT_FEATURES
+
+    mask = disc_mask(6)
+    image = striped(40)
+    both = colour_features(image, 20, 20, mask, gradient=True)
+    assert both.shape == (N_FEATURES + N_GRADIENT_FEATURES,) and both.dtype == np.float32
+    assert np.array_equal(both[:N_FEATURES], colour_features(image, 20, 20, mask))
+    assert np.all(both[N_FEATURES:] >= 0) and both[N_FEATURES:-1].sum() <= 1
+    flat = colour_features(striped(40, flat=True), 20, 20, mask, gradient=True)
+    assert np.all(flat[N_FEATURES:] == 0)  # no edge, no gradient
+    image[0:10, :] = (255, 0, 255)  # outside the crop of side 2r + 1 at (20, 20)
+    image[:, 0:10] = (255, 0, 255)
+    assert np.array_equal(colour_features(image, 20, 20, mask, gradient=True), both)
+
+
+def test_gradient_words_tell_textures_of_one_colour_apart_and_are_never_empty():
+    images = [striped(), striped(horizontal=True), striped(flat=True)] + patches()
+    codebook = ColourCodebook(8, radius=8, seed=0, gradient=True).fit(images)
+    extractor = FoaExtractor(codebook, 8, "colour-gradient", cache_size=0)
+    vertical, horizontal, flat = (extractor.word(image, 30, 30) for image in images[:3])
+    mask = disc_mask(8)
+    # The same mean and spread of colour: the colour features alone cannot tell them apart.
+    assert np.array_equal(colour_features(images[0], 30, 30, mask), colour_features(images[1], 30, 30, mask))
+    assert vertical != horizontal
+    assert flat not in (vertical, horizontal)
+    words = {extractor.word(images[3], x, y) for x in range(8, 52, 4) for y in range(8, 52, 4)}
+    assert codebook.empty not in words | {vertical, horizontal, flat}
+    assert extractor.pixels_processed == extractor.n_extractions * mask.size  # one crop a FOA
+
+
+def test_gradient_codebook_round_trips_and_must_match_its_extractor():
+    images = [striped(), striped(horizontal=True)] + patches()
+    first = ColourCodebook(4, radius=5, seed=3, gradient=True).fit(images)
+    restored = codebook_from_dict(first.to_dict())
+    assert restored.gradient and restored.to_dict() == first.to_dict()
+    features = np.stack([first.features(images[k], x, 30) for k in range(3) for x in range(5, 55, 5)])
+    assert np.array_equal(restored.predict(features), first.predict(features))
+    old = {k: v for k, v in ColourCodebook(3, radius=5).fit(patches()).to_dict().items() if k != "gradient"}
+    assert codebook_from_dict(old).gradient is False  # saved before gradient words: colour only
+    with pytest.raises(ValueError, match="shape"):
+        codebook_from_dict({**first.to_dict(), "gradient": False})
+    with pytest.raises(ValueError, match="with gradient features"):
+        FoaExtractor(ColourCodebook(3, radius=5).fit(patches()), 5, "colour-gradient")
+    with pytest.raises(ValueError, match="without gradient features"):
+        FoaExtractor(first, 5, "colour")
+    with pytest.raises(ValueError, match="needs a SIFT codebook"):
+        FoaExtractor(first, 5, "f1")
+    made = make_codebook(AgentConfig(extractor="colour-gradient"))
+    assert isinstance(made, ColourCodebook) and made.gradient
+    assert not make_codebook(AgentConfig(extractor="colour")).gradient
+    with pytest.raises(ValueError, match="extractor must be one of"):
+        AgentConfig(extractor="gradient")
+
+
+def test_an_agent_with_colour_gradient_words_saves_and_loads_exactly(tmp_path):
+    import gymnasium
+
+    from sim.gridworld import VisualGridworldEnv
+
+    env = gymnasium.wrappers.TimeLimit(VisualGridworldEnv(), max_episode_steps=30)
+    agent = SaccadeTreeAgent(
+        extractor="colour-gradient", radius=10, n_codewords=6, max_episodes=20, max_iterations=3, seed=2
+    ).learn(env)
+    assert agent.codebook_.gradient and agent.perception_cost()["empty_fraction"] == 0
+    path = agent.save(tmp_path / "model.json")
+    loaded = SaccadeTreeAgent.load(path)
+    assert loaded.to_dict() == agent.to_dict()
+    assert loaded.codebook_.gradient
+    observation, _ = env.reset(seed=9)
+    agent.begin_episode()
+    loaded.begin_episode()
+    assert loaded.decide(observation)[0] == agent.decide(observation)[0]

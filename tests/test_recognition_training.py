@@ -43,6 +43,8 @@ def test_two_views_per_object_are_scored_and_counted():
     assert wall > 0
 
 
-def test_unknown_method_is_refused():
-    with pytest.raises(SystemExit, match="unknown method .lookup-table.; known methods"):
+def test_unknown_method_is_refused(capsys):
+    with pytest.raises(SystemExit) as stopped:
         train_coil.main(["--method", "lookup-table", "--n-objects", "2", "--quiet", "--no-log"])
+    assert stopped.value.code == 2
+    assert "unknown method 'lookup-table'; known methods" in capsys.readouterr().err

@@ -1,4 +1,8 @@
-"""Fig. 7a (paper III.E): invariance of f1, f2 and RLVC, navigation over natural scenes."""
+"""Fig. 7a (paper III.E): invariance of f1, f2 and RLVC, navigation over natural scenes.
+
+Beside the paper's variants, ``anchored``: f2 words at saccades anchored to the image's
+salient point, section V's proposed cure (learner/anchor.py; docs/algorithm.md,
+'Anchored saccades')."""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ from experiments.paper.common import gridworld_config, gridworld_run
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure, Job
 
-VARIANTS = ("f1", "f2", "rlvc", "rlvc-own")
+VARIANTS = ("f1", "f2", "rlvc", "rlvc-own", "anchored")
 RLVC_OWN_CODEWORDS = 50
 """The extra RLVC run (``rlvc-own``): with the paper's 5 codewords nearly every word occurs in
 every 640x480 view, so presence tests cannot tell the cells apart; RLVC gets a codebook of its own."""
@@ -18,7 +22,10 @@ NAMES = {
     "f2": "f2",
     "rlvc": "RLVC",
     "rlvc-own": f"RLVC, {RLVC_OWN_CODEWORDS} codewords",
+    "anchored": "f2, anchored saccades",
 }
+SACCADE_TREE_VARIANTS = ("f1", "f2", "anchored")
+"""The variants that perceive through FOAs (RLVC's perception cost is compared with theirs)."""
 
 
 def word_presence(agent, env, n_views: int) -> dict:
@@ -47,7 +54,8 @@ def run(job: Job) -> dict:
         job,
         radius=50,
         n_codewords=RLVC_OWN_CODEWORDS if job.variant == "rlvc-own" else 5,
-        extractor="f2" if method == "rlvc" else job.variant,
+        extractor=job.variant if job.variant in ("f1", "f2") else "f2",
+        saccade_frame="anchored" if job.variant == "anchored" else "image",
         max_episodes=settings["fig7a_episodes"],
         max_iterations=settings["fig7a_iterations"],
     )
@@ -87,7 +95,7 @@ def variant_rows(results: Report, variant: str, found: dict, keys) -> list[tuple
 
 
 def perception_rows(results: Report) -> list[tuple]:
-    """RLVC's perception cost per decision over f1's and f2's."""
+    """RLVC's perception cost per decision over each Saccade-Tree variant's, and each one's own."""
     measure = "greedy_perception_per_decision"
     pixels = {v: results.values("fig7a", v, f"{measure}.pixels") for v in VARIANTS}
     seconds = {v: results.values("fig7a", v, f"{measure}.seconds") for v in VARIANTS}
@@ -97,7 +105,7 @@ def perception_rows(results: Report) -> list[tuple]:
         testing = [i for i, p in enumerate(pixels[rlvc]) if p > 0]
         rlvc_pixels = np.mean([pixels[rlvc][i] for i in testing]) if testing else 0.0
         rlvc_seconds = np.mean([seconds[rlvc][i] for i in testing]) if testing else 0.0
-        for variant in ("f1", "f2"):
+        for variant in SACCADE_TREE_VARIANTS:
             if pixels[variant] and testing:
                 rows.append(
                     (
@@ -108,6 +116,19 @@ def perception_rows(results: Report) -> list[tuple]:
                         f"{len(testing)} of {len(pixels[rlvc])} runs whose tree has a test)",
                     )
                 )
+    for variant in SACCADE_TREE_VARIANTS:
+        foas = results.values("fig7a", variant, f"{measure}.extractions")
+        anchor = " and 1 anchor" if variant == "anchored" else ""
+        if pixels[variant]:
+            rows.append(
+                (
+                    f"{NAMES[variant]}: perception cost per decision",
+                    "n/a",
+                    f"{mean_std(pixels[variant])} pixels, {mean_std(foas)} FOAs{anchor}, "
+                    f"{mean_std([1e3 * s for s in seconds[variant]])} ms of SIFT"
+                    + (" and anchor" if anchor else ""),
+                )
+            )
     return rows
 
 
@@ -126,7 +147,10 @@ def report(results: Report) -> None:
             "with the word cache off, one greedy decision per view. Plot: `fig7a.png`. "
             f"`RLVC, {RLVC_OWN_CODEWORDS} codewords` is not in the paper: with 5 codewords nearly "
             "every word occurs somewhere in every view, so RLVC's presence tests cannot tell "
-            f"the cells apart; with a codebook of {RLVC_OWN_CODEWORDS} words of its own they can."
+            f"the cells apart; with a codebook of {RLVC_OWN_CODEWORDS} words of its own they can. "
+            "`f2, anchored saccades` is not in the paper either: section V's proposal, f2 words "
+            "at FOAs placed at offsets from each view's salient anchor instead of fixed pixels "
+            "(docs/algorithm.md, 'Anchored saccades'); its perception cost includes the anchor's."
         ],
     )
 

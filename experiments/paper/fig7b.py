@@ -1,4 +1,7 @@
-"""Fig. 7b (paper III.E): recognition of 16 natural scenes with f1 and f2."""
+"""Fig. 7b (paper III.E): recognition of 16 natural scenes with f1 and f2.
+
+Beside them, ``anchored``: f2 words at saccades anchored to each image's salient point,
+section V's proposed cure (learner/anchor.py; docs/algorithm.md, 'Anchored saccades')."""
 
 from __future__ import annotations
 
@@ -7,7 +10,8 @@ from experiments.paper.common import agent_config, recognition_run
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure, Job
 
-VARIANTS = ("f1", "f2")
+VARIANTS = ("f1", "f2", "anchored")
+LABELS = ("f1", "f2", "f2, anchored")
 
 
 def run(job: Job) -> dict:
@@ -21,7 +25,8 @@ def run(job: Job) -> dict:
             **train_coil.RECOGNITION_DEFAULTS,
             "radius": 50,
             "n_codewords": 5,
-            "extractor": job.variant,
+            "extractor": "f2" if job.variant == "anchored" else job.variant,
+            "saccade_frame": "anchored" if job.variant == "anchored" else "image",
             "max_episodes": settings["fig7b_episodes"],
             "max_iterations": settings["fig7b_iterations"],
         },
@@ -32,17 +37,38 @@ def run(job: Job) -> dict:
 def report(results: Report) -> None:
     keys = ("n_states", "n_nodes", "phases", "accuracy", "sri")
     title = f"Fig. 7b: recognition of 16 scenes x {results.profile.scene_views} views"
-    found = results.bar_figure("fig7b", VARIANTS, ["f1", "f2"], keys, title, "fig7b.png")
-    rows = [
-        (f"{v}: {k}", "bar chart" if k != "accuracy" else "n/a", mean_std(found[(v, k)]))
-        for v in VARIANTS
-        for k in keys
-    ]
+    labels = [label.replace(", ", "\n") for label in LABELS]
+    found = results.bar_figure("fig7b", VARIANTS, labels, keys, title, "fig7b.png")
+    rows = []
+    for variant, label in zip(VARIANTS, LABELS, strict=True):
+        rows += [
+            (
+                f"{label}: {k}",
+                "bar chart" if k != "accuracy" else "n/a",
+                mean_std(found[(variant, k)]),
+            )
+            for k in keys
+        ]
+        pixels = results.values("fig7b", variant, "greedy_perception_per_decision.pixels")
+        foas = results.values("fig7b", variant, "greedy_perception_per_decision.extractions")
+        if pixels:
+            rows.append(
+                (
+                    f"{label}: perception cost per decision",
+                    "n/a",
+                    f"{mean_std(pixels)} pixels, {mean_std(foas)} FOAs"
+                    + (" and 1 anchor" if variant == "anchored" else ""),
+                )
+            )
     results.table(
         "Fig. 7b: recognition of 16 scenes",
         rows,
         [
-            "Paper: f2 gives fewer leaves, nodes and phases (more generalisation). Plot: `fig7b.png`."
+            "Paper: f2 gives fewer leaves, nodes and phases (more generalisation). "
+            "Plot: `fig7b.png`. "
+            "`f2, anchored` is not in the paper: section V's proposal, f2 words at FOAs placed "
+            "at offsets from each view's salient anchor (docs/algorithm.md, 'Anchored saccades'); "
+            "perception cost with the word cache off, one greedy decision per view."
         ],
     )
 

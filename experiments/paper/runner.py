@@ -2,7 +2,7 @@
 
 Figures 2-7 and the 100-object recognition of III.C; each run is one process
 job (a pure function of its experiment, variant and seed, so the numbers are
-the same whatever ``--jobs``). The output folder gets one plot per figure, the
+the same whatever ``--jobs`` or ``--backend``). The output folder gets one plot per figure, the
 Fig. 5 and Fig. 6 trees, ``results.json`` (every run's numbers) and
 ``results.md`` (for each figure the paper's number beside ours, mean ± std
 over seeds).
@@ -12,6 +12,8 @@ Examples::
     python scripts/reproduce_paper.py --jobs 2                     # everything, 5 seeds
     python scripts/reproduce_paper.py --quick --out /tmp/paper     # a small end-to-end check (CI)
     python scripts/reproduce_paper.py --only fig2,fig5 --seeds 0,1,2
+    python scripts/reproduce_paper.py --backend ray                # as Ray tasks, local instance
+    python scripts/reproduce_paper.py --backend ray --address auto # on a Ray cluster (docs/cluster.md)
 
 Where the paper is silent (the Fig. 3 obstacle layout, the episodes of
 recognition, which image replaces cell 15 in Fig. 6) the choices are the
@@ -28,6 +30,7 @@ import json
 import multiprocessing
 import pkgutil
 import re
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -35,6 +38,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import experiments.paper
+from experiments.cluster import cpus, import_ray, ray_session
 from experiments.paper.common import PROFILES, Profile
 from experiments.paper.report import Report
 from learner.jsonable import to_jsonable
@@ -138,8 +142,7 @@ def run_jobs(jobs: list[Job], n_workers: int) -> list[dict]:
     """Run every job, in ``n_workers`` processes (1: in this one); results in job order."""
     if n_workers <= 1:
         return [_progress(run_job(job), index, len(jobs)) for index, job in enumerate(jobs)]
-    # Longest first (a 100-object recognition takes the longest), so the pool ends together.
-    order = sorted(range(len(jobs)), key=lambda i: -figures()[jobs[i].experiment].cost)
+    order = _longest_first(jobs)
     results: list[dict | None] = [None] * len(jobs)
     # "spawn": a forked child of a process that already ran OpenCV can deadlock in its thread pool.
     context = multiprocessing.get_context("spawn")
@@ -147,6 +150,40 @@ def run_jobs(jobs: list[Job], n_workers: int) -> list[dict]:
         futures = {pool.submit(run_job, jobs[i]): i for i in order}
         for done, future in enumerate(as_completed(futures)):
             results[futures[future]] = _progress(future.result(), done, len(jobs))
+    return results
+
+
+def _longest_first(jobs: list[Job]) -> list[int]:
+    """The jobs' indices, longest first (a 100-object recognition takes the longest), so that
+    parallel workers end together."""
+    return sorted(range(len(jobs)), key=lambda i: -figures()[jobs[i].experiment].cost)
+
+
+def run_job_shipping_files(job: Job) -> tuple[dict, dict[str, bytes]]:
+    """:func:`run_job` with ``job.out`` a fresh folder of this (maybe remote) worker: the
+    record and the files the job drew there, by name, for the caller to write into its own."""
+    with tempfile.TemporaryDirectory(prefix="saccade-job-") as folder:
+        record = run_job(replace(job, out=folder))
+        return record, {path.name: path.read_bytes() for path in Path(folder).iterdir()}
+
+
+def run_jobs_on_ray(jobs: list[Job], address: str | None = None, num_cpus: int | None = None) -> list[dict]:
+    """Run every job as a Ray task of one CPU, on the cluster at ``address`` or on a local
+    instance of ``num_cpus`` CPUs (None: the machine's); results in job order, the same as
+    :func:`run_jobs` gives. The files a job draws come back with its record into its
+    ``job.out``, so the workers need no filesystem shared with this process."""
+    with ray_session(address, num_cpus, "--backend ray") as ray:
+        print(f"Ray: {cpus(ray)} CPUs", flush=True)
+        task = ray.remote(num_cpus=1)(run_job_shipping_files)
+        pending = {task.remote(jobs[i]): i for i in _longest_first(jobs)}
+        results: list[dict | None] = [None] * len(jobs)
+        while pending:
+            (done,), _ = ray.wait(list(pending), num_returns=1)
+            index = pending.pop(done)
+            record, files = ray.get(done)
+            for name, data in files.items():
+                (Path(jobs[index].out) / name).write_bytes(data)
+            results[index] = _progress(record, len(jobs) - len(pending) - 1, len(jobs))
     return results
 
 
@@ -187,7 +224,26 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="comma-separated seeds (default: 0,1,2,3,4; with --quick 0,1)",
     )
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default: 1)")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="worker processes (default: 1); with --backend ray, the CPUs of the local Ray "
+        "instance (default: the machine's)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: --jobs processes of this machine; ray: one Ray task per run, on a local "
+        "Ray instance or the cluster at --address (needs the cluster extra; docs/cluster.md)",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the Ray cluster to run on (auto, HOST:6379, ray://HOST:10001; "
+        "default: start a local instance)",
+    )
     parser.add_argument(
         "--only",
         type=lambda text: tuple(p.strip() for p in text.split(",") if p.strip()),
@@ -206,16 +262,27 @@ def main(argv=None) -> Path:
     unknown = sorted(set(args.only) - set(names))
     if unknown:
         raise SystemExit(f"error: unknown experiments {unknown}; choose among {names}")
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         raise SystemExit(f"error: --jobs must be at least 1, got {args.jobs}")
+    if args.address and args.backend != "ray":
+        raise SystemExit("error: --address is the Ray cluster of --backend ray")
+    if args.address and args.jobs is not None:
+        raise SystemExit("error: --jobs sizes a local Ray instance; on --address the cluster's CPUs run the jobs")
+    if args.backend == "ray":
+        import_ray("--backend ray")  # before any work
     mode = "quick" if args.quick else "full"
     profile = profile_for(mode, args.seeds or ())
     out = args.out or Path("runs") / f"paper-{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs_for(args.only, profile, out)
-    print(f"{len(jobs)} runs in {args.jobs} process(es); output in {out}", flush=True)
     started = time.perf_counter()
-    records = run_jobs(jobs, args.jobs)
+    if args.backend == "ray":
+        where = args.address or "a local Ray instance"
+        print(f"{len(jobs)} runs as Ray tasks on {where}; output in {out}", flush=True)
+        records = run_jobs_on_ray(jobs, args.address, args.jobs)
+    else:
+        print(f"{len(jobs)} runs in {args.jobs or 1} process(es); output in {out}", flush=True)
+        records = run_jobs(jobs, args.jobs or 1)
     path = write_results(records, out, mode, profile, started)
     print(f"results: {path}")
     return path

@@ -1,0 +1,260 @@
+"""The shared life of a training command (train_gridworld, train_coil, train_epuck).
+
+1. Every flag, the task, the agent's settings, the env they build and the output paths
+   are checked **before** any work: a problem is one line on stderr naming the value and
+   the way out, exit status 2, nothing written (:func:`refuse`).
+2. The run folder gets ``config.json`` (the task and the agent's settings) and, after
+   every iteration of Table I, ``checkpoint.json``.
+3. ``--resume`` continues only an unfinished run, from its own saved settings: a run that
+   holds ``summary.json`` is left untouched, and a flag that contradicts the saved
+   settings is refused, naming it. A run killed and resumed ends identical to one never
+   interrupted (the agent's generator and iteration count are in the checkpoint).
+
+docs/reliability.md lists every bad input and fault and what happens.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import NoReturn
+
+from experiments import runkit
+from learner import AgentConfig
+from learner.foa import valid_centre_ranges
+from learner.jsonable import to_jsonable
+from learner.methods import agent_class
+
+RUN_FLAGS = frozenset({"out", "summary", "log", "log_every", "no_log", "quiet", "resume"})
+"""Flags about where a run writes and how it shows progress: a resume may change them."""
+
+
+def refuse(message) -> NoReturn:
+    """Stop before any work: one line on stderr, exit status 2 (as argparse does)."""
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def check_output_paths(args) -> None:
+    """``--out`` is (or can become) a folder, ``--summary`` and ``--log`` (or can become)
+    files, and the folder each lands in exists or can be made, writable."""
+    wanted = [(f"--{name}", getattr(args, name, None), kind)
+              for name, kind in (("out", "folder"), ("summary", "file"), ("log", "file"))]
+    for flag, path, kind in wanted:
+        if path is None:
+            continue
+        path = Path(path).expanduser()
+        if kind == "folder" and path.exists() and not path.is_dir():
+            refuse(f"{flag} {path} is a file; give a folder for the run")
+        if kind == "file" and path.is_dir():
+            refuse(f"{flag} {path} is a folder; give a file name")
+        parent = path if kind == "folder" else path.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            refuse(f"{flag} {path}: {parent} is a file, so nothing can be written under it")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            refuse(f"{flag} {path}: {parent} is not writable; choose another place")
+
+
+def image_shape(env, config: AgentConfig) -> tuple:
+    """The shape of the images ``env`` gives (its observation space, or its ``observation_key`` entry)."""
+    space = env.observation_space
+    if hasattr(space, "spaces"):
+        space = space.spaces.get(config.observation_key)
+    return tuple(getattr(space, "shape", None) or ())
+
+
+def given_flags(parser, args) -> dict:
+    """The settings the command line gave a value other than its default."""
+    return {
+        name: value
+        for name, value in vars(args).items()
+        if name not in RUN_FLAGS and value != parser.get_default(name)
+    }
+
+
+class TrainingRun:
+    """A training command from its flags to its run folder (steps 1-3 of the module doc).
+
+    Attributes: ``args``, ``task``, ``config``, ``env``, ``agent`` (new, or loaded from
+    the checkpoint), ``run`` (the :class:`runkit.RunFolder`), ``resumed``.
+    """
+
+    def __init__(self, parser, task_class, script: str, argv=None):
+        args = self.args = parser.parse_args(argv)
+        self.resumed = bool(getattr(args, "resume", False))
+        if self.resumed and args.out is None:
+            refuse("--resume needs --out, the run folder to continue")
+        check_output_paths(args)
+        try:
+            if self.resumed:
+                self.task, self.config = self._saved_settings(parser, task_class)
+            else:
+                self.task = runkit.dataclass_from_args(task_class, args)
+                self.config = runkit.agent_config(args)
+            self.env = self.task.make_env()
+            shape = image_shape(self.env, self.config)
+            if len(shape) >= 2:
+                valid_centre_ranges(shape[1], shape[0], self.config.radius)
+            self.agent = self._load_checkpoint() if self.resumed else self._new_agent()
+        except (ValueError, TypeError, OSError) as error:
+            refuse(error)
+        try:
+            self.run = runkit.RunFolder(args.out, script)
+        except OSError as error:
+            refuse(f"cannot make the run folder: {error}")
+        self.elapsed_before = self._saved_elapsed() if self.resumed else 0.0
+        self.started = time.perf_counter()
+        self.recorder = None
+        self.write_config()
+
+    # -- settings -------------------------------------------------------------------
+    def settings(self) -> dict:
+        return {"task": dataclasses.asdict(self.task), "agent": self.config.to_dict()}
+
+    def flat_settings(self) -> dict:
+        """The task's and the agent's settings in one mapping (the MCAP log's config)."""
+        return {**dataclasses.asdict(self.task), **self.config.to_dict()}
+
+    def write_config(self) -> None:
+        self.run.write_json("config.json", {**self.settings(), "elapsed_seconds": self.elapsed()})
+
+    def elapsed(self) -> float:
+        """Training seconds, counting the runs this one resumes."""
+        return self.elapsed_before + time.perf_counter() - self.started
+
+    def _new_agent(self):
+        return agent_class(getattr(self.task, "method", "saccade-tree"))(self.config)
+
+    def _saved_settings(self, parser, task_class):
+        folder = Path(self.args.out)
+        if (folder / "summary.json").exists():
+            refuse(f"{folder} is already finished (it holds summary.json); use a new --out")
+        saved = self._read_config(folder)
+        task = task_class(**saved["task"])
+        config = AgentConfig.from_dict(saved["agent"])
+        fields = {**dataclasses.asdict(task), **config.to_dict()}
+        for name, value in given_flags(parser, self.args).items():
+            if name in fields and to_jsonable(value) != to_jsonable(fields[name]):
+                flag = "--" + name.replace("_", "-")
+                refuse(
+                    f"{flag} {value!r} contradicts the run's saved {name} = {fields[name]!r} "
+                    f"({folder / 'config.json'}); drop the flag to resume, or use a new --out"
+                )
+        return task, config
+
+    @staticmethod
+    def _read_config(folder: Path) -> dict:
+        path = folder / "config.json"
+        if not (folder / "checkpoint.json").exists():
+            refuse(f"nothing to resume: {folder / 'checkpoint.json'} does not exist")
+        try:
+            saved = json.loads(path.read_text())
+            return {"task": dict(saved["task"]), "agent": dict(saved["agent"]), **saved}
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            refuse(f"{path} does not hold the run's settings ({error}); use a new --out")
+
+    def _saved_elapsed(self) -> float:
+        return float(self._read_config(Path(self.args.out)).get("elapsed_seconds", 0.0))
+
+    def _load_checkpoint(self):
+        checkpoint = Path(self.args.out) / "checkpoint.json"
+        agent = agent_class(getattr(self.task, "method", "saccade-tree")).load(checkpoint)
+        agent.check_env(self.env)
+        return agent
+
+    # -- during the run ---------------------------------------------------------------
+    def make_recorder(self, arena=None, action_names=None):
+        """The MCAP recorder the flags ask for (a resumed run writes a new log beside the old)."""
+        self.recorder = runkit.make_recorder(
+            self.args, self.run, self.flat_settings(), arena=arena,
+            action_names=action_names, resume=self.resumed,
+        )
+        return self.recorder
+
+    def save_checkpoint(self, agent) -> None:
+        """After every iteration: the checkpoint, the elapsed time, the log flushed.
+
+        A run folder or log deleted under the run, or a full disk, stops the run with a
+        message (exit status 1) and keeps what it can: the folder is made again with the
+        checkpoint and settings in it, or the previous checkpoint stays intact (checkpoints
+        are written to a temporary file and renamed)."""
+        folder = self.run.path
+        lost = not folder.is_dir()
+        log_lost = self.recorder is not None and not Path(self.recorder.path).exists()
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            agent.save(self.run.file("checkpoint.json"))
+            self.write_config()
+            if self.recorder is not None:
+                self.recorder.flush()
+        except OSError as error:
+            raise SystemExit(
+                f"error: cannot write the checkpoint in {folder} ({error}); the last checkpoint "
+                "there is intact: make room and continue with --resume"
+            ) from error
+        if lost or log_lost:
+            what = f"the run folder {folder}" if lost else f"the log {self.recorder.path}"
+            raise SystemExit(
+                f"error: {what} was deleted during the run; the checkpoint and settings are "
+                f"written again in {folder}: continue with --resume"
+            )
+
+    def learn(self, progress: bool, evaluate=None):
+        """Table I on the env, checkpointed after every iteration, logged if asked. A resumed
+        run whose learning had ended (it stopped while evaluating) only evaluates again."""
+        if self.resumed and self.agent.call_iteration_ is None and self.agent.curve_:
+            return self.agent
+        callbacks = [self.recorder] if self.recorder is not None else []
+        return self.agent.learn(
+            self.env,
+            callbacks=callbacks,
+            progress=progress,
+            resume=self.resumed,
+            on_iteration=self.save_checkpoint,
+            evaluate=evaluate,
+        )
+
+    def finish(self, summary: dict, keys) -> dict:
+        """Write the summary (the run is then finished), print ``keys`` of it and the folder."""
+        runkit.write_summary(self.args, self.run, summary)
+        print(" ".join(_shown(key, summary[key]) for key in keys))
+        print(f"run folder: {self.run.path}")
+        return summary
+
+
+def _shown(key, value) -> str:
+    return f"{key}={value:.3g}" if isinstance(value, float) else f"{key}={value}"
+
+
+def run_training_command(
+    parser, task_class, script: str, evaluate, leaf_labels, action_names, keys, argv=None
+) -> dict:
+    """The whole of a training command on a task with ``evaluate(agent, env) -> dict``,
+    ``leaf_labels(agent, env) -> {leaf: text}`` and ``action_names(task)``: check, learn
+    (checkpointed, resumable), then write the model, the tree picture, the learning curve
+    and the summary."""
+    from experiments.plots import draw_tree, plot_learning_curve
+
+    training = TrainingRun(parser, task_class, script, argv)
+    training.make_recorder(action_names=action_names(training.task))
+    try:
+        agent = training.learn(progress=not training.args.quiet)
+    finally:
+        if training.recorder is not None:
+            training.recorder.close()
+    run, env = training.run, training.env
+    summary = {
+        **evaluate(agent, env),
+        "wall_seconds": training.elapsed(),
+        "image_source": training.task.image_source,
+    }
+    agent.save(run.file("model.json"))
+    draw_tree(agent, run.file("tree.png"), leaf_labels(agent, env))
+    plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+    return training.finish(summary, keys)
