@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.runkit import refuse
 from learner.evaluation import greedy_rollout
 from sim.arena import WALL_STYLES
 from sim.epuck import TURN_LEFT, TURN_RIGHT
@@ -178,7 +179,7 @@ def training_task(model: Path):
         settings = json.loads(config.read_text())["task"]
         return EpuckTask(**settings)
     except (ValueError, KeyError, TypeError) as error:
-        raise SystemExit(
-            f"error: {config} does not hold train_epuck.py's task settings ({error}); "
+        refuse(
+            f"{config} does not hold train_epuck.py's task settings ({error}); "
             "move the model out of that folder to evaluate it on the default task"
-        ) from error
+        )

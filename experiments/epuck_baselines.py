@@ -208,9 +208,9 @@ def main(argv=None) -> list[dict]:
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
     unknown = sorted(set(kinds) - set(STATES))
     if unknown or not kinds:
-        raise SystemExit(f"error: --states takes {STATES}, got {args.states!r}")
+        runkit.refuse(f"--states takes {STATES}, got {args.states!r}")
     if args.episodes < 1 or args.starts < 1 or args.cell <= 0 or args.headings < 1:
-        raise SystemExit("error: --episodes, --starts and --headings must be >= 1 and --cell > 0")
+        runkit.refuse("--episodes, --starts and --headings must be >= 1 and --cell > 0")
     task = EpuckTask(eval_starts=args.starts, walls=args.walls)
     results = []
     for kind in kinds:

@@ -22,7 +22,6 @@ frames (default 640: two 320x240 panels side by side); the GIF is narrowed, down
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import cv2
@@ -30,6 +29,7 @@ import numpy as np
 from PIL import Image
 
 from experiments.epuck import training_task
+from experiments.runkit import refuse
 from learner import SaccadeTreeAgent
 
 MAX_SEEDS = 20  # seeds tried with --first-successes
@@ -38,9 +38,6 @@ ZOOM = 1.4  # the overhead view is cropped to its centre this much: the arena fi
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
-def fail(message: str):
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
 
 
 def overhead_pixel(env, x: float, y: float, z: float = 0.02) -> tuple[float, float]:
@@ -164,13 +161,13 @@ def main(argv=None) -> dict:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not args.model.is_file():
-        fail(f"model file {args.model} does not exist")
+        refuse(f"model file {args.model} does not exist")
     if args.starts < 1 or args.fps <= 0 or args.width < 64 or (args.max_steps or 1) < 1:
-        fail("--starts and --max-steps must be >= 1, --fps > 0 and --width >= 64")
+        refuse("--starts and --max-steps must be >= 1, --fps > 0 and --width >= 64")
     try:
         agent = SaccadeTreeAgent.load(args.model)
     except (ValueError, KeyError) as error:
-        fail(f"cannot load {args.model}: {error}")
+        refuse(f"cannot load {args.model}: {error}")
     env = training_task(args.model).make_env()
     env.unwrapped.render_mode = "rgb_array"  # render() only checks this; the rest is the same env
     hold = max(1, round(args.fps))  # frames: the end of an episode shows about 1 s

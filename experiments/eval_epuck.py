@@ -17,6 +17,7 @@ from pathlib import Path
 
 from experiments import runkit
 from experiments.epuck import KeepTurning, evaluate, training_task
+from experiments.runkit import refuse
 from learner import SaccadeTreeAgent
 
 
@@ -42,11 +43,11 @@ def main(argv=None) -> dict:
     )
     args = parser.parse_args(argv)
     if args.starts < 1:
-        raise SystemExit(f"error: --starts must be >= 1, got {args.starts}")
+        refuse(f"--starts must be >= 1, got {args.starts}")
     try:
         agent = SaccadeTreeAgent.load(args.model)
     except (ValueError, FileNotFoundError) as error:
-        raise SystemExit(f"error: {error}") from error
+        refuse(error)
     task = training_task(args.model)
     print(
         f"task: {task.turn_angle_deg} deg turns, {task.forward_distance} m forward, "

@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from experiments.training import refuse
+from experiments.runkit import refuse
 from recording import RunLog, read_run
 from recording.channels import (
     EPISODE_TOPIC,
@@ -220,11 +220,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if not args.run.is_file():
-        parser.error(f"no run log at {args.run}")
+        refuse(f"no run log at {args.run}")
     if not (args.fps > 0 and math.isfinite(args.fps)):
-        parser.error(f"--fps must be a positive number, got {args.fps}")
+        refuse(f"--fps must be a positive number, got {args.fps}")
     if args.scale < 1:
-        parser.error(f"--scale must be a whole number >= 1, got {args.scale}")
+        refuse(f"--scale must be a whole number >= 1, got {args.scale}")
 
     if args.video is not None:
         folder = args.video.expanduser().parent

@@ -11,11 +11,19 @@ import dataclasses
 import inspect
 import json
 import signal
+import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from learner import AgentConfig
 from learner.jsonable import to_jsonable
+
+
+def refuse(message) -> NoReturn:
+    """Stop before any work: one line on stderr, exit status 2 (as argparse does)."""
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def field_docs(cls) -> dict[str, str]:

@@ -18,12 +18,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import sys
 import time
 from pathlib import Path
-from typing import NoReturn
 
 from experiments import runkit
+from experiments.runkit import refuse
 from learner import AgentConfig
 from learner.foa import valid_centre_ranges
 from learner.jsonable import to_jsonable
@@ -31,12 +30,6 @@ from learner.methods import agent_class
 
 RUN_FLAGS = frozenset({"out", "summary", "log", "log_every", "no_log", "quiet", "resume"})
 """Flags about where a run writes and how it shows progress: a resume may change them."""
-
-
-def refuse(message) -> NoReturn:
-    """Stop before any work: one line on stderr, exit status 2 (as argparse does)."""
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
 
 
 def check_output_paths(args) -> None:

@@ -25,9 +25,10 @@ def test_foa_list_must_come_in_pairs():
         epuck_baselines.parse_foas("1,2,3")
 
 
-def test_unknown_state_kind_is_refused():
-    with pytest.raises(SystemExit, match="--states"):
+def test_unknown_state_kind_is_refused(capsys):
+    with pytest.raises(SystemExit) as stopped:
         epuck_baselines.main(["--states", "pixels"])
+    assert stopped.value.code == 2 and "--states takes" in capsys.readouterr().err
 
 
 def test_both_baselines_learn_and_evaluate(tmp_path):
