@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
 from collections.abc import Iterator
+
+from experiments.runkit import refuse
 
 INSTALL = 'pip install -e ".[cluster]"'
 
@@ -21,8 +22,7 @@ def import_ray(what: str):
     try:
         import ray
     except ImportError:
-        print(f"error: {what} needs Ray: {INSTALL} (docs/cluster.md)", file=sys.stderr)
-        raise SystemExit(2) from None
+        refuse(f"{what} needs Ray: {INSTALL} (docs/cluster.md)")
     return ray
 
 

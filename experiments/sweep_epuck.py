@@ -37,11 +37,11 @@ import sys
 import time
 from dataclasses import fields
 from pathlib import Path
-from typing import NoReturn
 
 from experiments import runkit, train_epuck
 from experiments.cluster import cpus, import_ray, ray_session
 from experiments.epuck import EpuckTask
+from experiments.runkit import refuse
 from learner import AgentConfig
 from learner.foa import valid_centre_ranges
 from sim.arena import CAMERA_HEIGHT, CAMERA_WIDTH
@@ -69,18 +69,13 @@ SWEEP_FLAGS = ("out", "resume", "summary", "log", "log_every", "no_log", "quiet"
 """train_epuck flags the sweep sets itself."""
 
 
-def _refuse(message) -> NoReturn:
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
-
 # -- the grid -----------------------------------------------------------------------------
 
 @functools.cache
 def train_parser() -> argparse.ArgumentParser:
     """train_epuck's parser, its errors one line and exit status 2."""
     parser = train_epuck.build_parser()
-    parser.error = lambda message: _refuse(f"train_epuck: {message}")
+    parser.error = lambda message: refuse(f"train_epuck: {message}")
     return parser
 
 
@@ -111,9 +106,9 @@ def _canonical(parser, name: str, value):
 def _setting_name(text: str) -> str:
     name = text.strip().lstrip("-").replace("-", "_")
     if name == "seed":
-        _refuse("give the seeds with --seeds (or 'seeds' in the grid file), not in the grid")
+        refuse("give the seeds with --seeds (or 'seeds' in the grid file), not in the grid")
     if name not in SETTINGS:
-        _refuse(f"unknown setting {text!r}; a grid sets train_epuck's task and agent settings "
+        refuse(f"unknown setting {text!r}; a grid sets train_epuck's task and agent settings "
                 f"({', '.join(SETTINGS)})")
     return name
 
@@ -129,11 +124,11 @@ def read_grid_file(path: Path) -> tuple[dict, tuple[int, ...] | None]:
         else:
             data = json.loads(text)
     except ImportError:
-        _refuse(f"--grid-file {path}: TOML needs Python 3.11 or later; write the grid as JSON")
+        refuse(f"--grid-file {path}: TOML needs Python 3.11 or later; write the grid as JSON")
     except (OSError, ValueError) as error:
-        _refuse(f"--grid-file {path}: {error}")
+        refuse(f"--grid-file {path}: {error}")
     if not isinstance(data, dict):
-        _refuse(f"--grid-file {path}: expected a table of setting = [values]")
+        refuse(f"--grid-file {path}: expected a table of setting = [values]")
     seeds = data.pop("seeds", None)
     if seeds is not None:
         seeds = tuple(seeds) if isinstance(seeds, list) else (seeds,)
@@ -146,7 +141,7 @@ def parse_grid_items(items: list[str]) -> dict[str, list[str]]:
     for item in items:
         key, equals, values = item.partition("=")
         if not equals or not values.strip():
-            _refuse(f"--grid {item!r}: expected SETTING=VALUE[,VALUE...]")
+            refuse(f"--grid {item!r}: expected SETTING=VALUE[,VALUE...]")
         grid[key] = [v.strip() for v in values.split(",") if v.strip()]
     return grid
 
@@ -157,7 +152,7 @@ def build_grid(raw: dict, parser) -> dict[str, list]:
     for key, values in raw.items():
         name = _setting_name(key)
         if not values:
-            _refuse(f"setting {name} has no values")
+            refuse(f"setting {name} has no values")
         typed = [_canonical(parser, name, value) for value in values]
         grid[name] = [v for i, v in enumerate(typed) if v not in typed[:i]]
     return grid
@@ -201,7 +196,7 @@ def check_trial(parser, config: dict, flags) -> None:
         agent = runkit.agent_config(args)
         valid_centre_ranges(CAMERA_WIDTH, CAMERA_HEIGHT, agent.radius)
     except (ValueError, TypeError) as error:
-        _refuse(f"trial {trial_name(config)}: {error}")
+        refuse(f"trial {trial_name(config)}: {error}")
 
 
 # -- one trial ----------------------------------------------------------------------------
@@ -366,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--dry-run", action="store_true", help="print the trials and exit")
     parser.add_argument("--resume", action="store_true",
                         help="continue the interrupted sweep in --out (its grid and flags)")
-    parser.error = _refuse
+    parser.error = refuse
     return parser
 
 
@@ -382,9 +377,9 @@ def _seeds(text: str) -> tuple[int, ...]:
     try:
         seeds = tuple(int(part) for part in str(text).split(",") if part.strip())
     except ValueError:
-        _refuse(f"--seeds: expected comma-separated whole numbers, got {text!r}")
+        refuse(f"--seeds: expected comma-separated whole numbers, got {text!r}")
     if not seeds:
-        _refuse("--seeds: no seed given")
+        refuse("--seeds: no seed given")
     return seeds
 
 
@@ -401,10 +396,10 @@ def plan(args, flags: list[str]) -> dict:
     given = vars(parser.parse_args(flags))
     for name in SWEEP_FLAGS:
         if given[name] != parser.get_default(name):
-            _refuse(f"--{name.replace('_', '-')} after '--': the sweep sets it for every trial")
+            refuse(f"--{name.replace('_', '-')} after '--': the sweep sets it for every trial")
     for name in [*grid, "seed"]:
         if given[name] != parser.get_default(name):
-            _refuse(f"{name} is set after '--' and by the sweep; give it in one place")
+            refuse(f"{name} is set after '--' and by the sweep; give it in one place")
     sweep = {"grid": grid, "seeds": list(seeds), "flags": list(flags),
              "cpus_per_trial": args.cpus_per_trial}
     for config in trials(grid, seeds):
@@ -416,16 +411,16 @@ def main(argv=None) -> dict:
     own, flags = _split(argv)
     args = build_parser().parse_args(own)
     if args.cpus is not None and (args.cpus < 1 or args.address):
-        _refuse("--cpus sizes a local Ray instance: a whole number >= 1, without --address")
+        refuse("--cpus sizes a local Ray instance: a whole number >= 1, without --address")
     if args.cpus_per_trial <= 0:
-        _refuse(f"--cpus-per-trial must be positive, got {args.cpus_per_trial}")
+        refuse(f"--cpus-per-trial must be positive, got {args.cpus_per_trial}")
     if args.resume:
         if args.out is None:
-            _refuse("--resume needs --out, the sweep folder to continue")
+            refuse("--resume needs --out, the sweep folder to continue")
         if args.grid or args.grid_file or args.seeds or flags:
-            _refuse(f"--resume continues the grid and flags of {args.out / 'sweep.json'}; give no others")
+            refuse(f"--resume continues the grid and flags of {args.out / 'sweep.json'}; give no others")
         if not (args.out / "sweep.json").is_file():
-            _refuse(f"nothing to resume: {args.out / 'sweep.json'} does not exist")
+            refuse(f"nothing to resume: {args.out / 'sweep.json'} does not exist")
         sweep = json.loads((args.out / "sweep.json").read_text())
     else:
         sweep = plan(args, flags)
@@ -439,7 +434,7 @@ def main(argv=None) -> dict:
     import_ray("the sweep")
     out = (args.out or Path("runs") / f"sweep-epuck-{time.strftime('%Y%m%d-%H%M%S')}").resolve()
     if not args.resume and (out / "sweep.json").exists():
-        _refuse(f"{out} holds a sweep already: --resume to continue it, or another --out")
+        refuse(f"{out} holds a sweep already: --resume to continue it, or another --out")
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(sweep, indent=1))
     started = time.perf_counter()
@@ -472,7 +467,7 @@ def run_tune(ray, out: Path, sweep: dict, resume: bool):
           f"sweep folder {out}", flush=True)
     if resume:
         if not tune.Tuner.can_restore(str(out)):
-            _refuse(f"nothing to resume: {out} holds no Tune experiment state")
+            refuse(f"nothing to resume: {out} holds no Tune experiment state")
         tuner = tune.Tuner.restore(str(out), trainable, resume_unfinished=True, resume_errored=True)
     else:
         space = {name: tune.grid_search(values) for name, values in sweep["grid"].items()}

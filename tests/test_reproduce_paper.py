@@ -118,6 +118,35 @@ def test_the_command_runs_the_runner():
     assert reproduce_paper.main is runner.main
 
 
-def test_unknown_experiment_is_refused():
-    with pytest.raises(SystemExit, match="unknown experiments"):
-        reproduce_paper.main(["--only", "fig9"])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--only", "fig9"], "unknown experiments ['fig9']"),
+        (["--seeds", ","], "--seeds names no seed"),
+        (["--seeds", "-1"], "--seeds must be whole numbers >= 0"),
+        (["--jobs", "0"], "--jobs must be at least 1"),
+        (["--address", "auto"], "--address is the Ray cluster"),
+        (["--out", "afile"], "--out afile is a file"),
+    ],
+)
+def test_bad_flags_are_one_line_exit_2_before_any_work(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("not a folder")
+    with pytest.raises(SystemExit) as stop:
+        reproduce_paper.main(argv)
+    assert stop.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["afile"]
+
+
+def test_the_ray_flags_are_checked_before_any_work(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "paper"
+    monkeypatch.setitem(sys.modules, "ray", None)  # as where the cluster extra is not installed
+    with pytest.raises(SystemExit) as stop:
+        reproduce_paper.main(["--backend", "ray", "--out", str(out)])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.strip() == (
+        'error: --backend ray needs Ray: pip install -e ".[cluster]" (docs/cluster.md)'
+    )
+    assert not out.exists()

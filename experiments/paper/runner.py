@@ -41,6 +41,8 @@ import experiments.paper
 from experiments.cluster import cpus, import_ray, ray_session
 from experiments.paper.common import PROFILES, Profile
 from experiments.paper.report import Report
+from experiments.runkit import refuse
+from experiments.training import check_output_paths
 from learner.jsonable import to_jsonable
 
 
@@ -261,13 +263,18 @@ def main(argv=None) -> Path:
     names = list(figures())
     unknown = sorted(set(args.only) - set(names))
     if unknown:
-        raise SystemExit(f"error: unknown experiments {unknown}; choose among {names}")
+        refuse(f"unknown experiments {unknown}; choose among {names}")
+    if args.seeds is not None and not args.seeds:
+        refuse("--seeds names no seed; give comma-separated whole numbers such as 0,1,2")
+    if args.seeds and min(args.seeds) < 0:
+        refuse(f"--seeds must be whole numbers >= 0, got {args.seeds}")
     if args.jobs is not None and args.jobs < 1:
-        raise SystemExit(f"error: --jobs must be at least 1, got {args.jobs}")
+        refuse(f"--jobs must be at least 1, got {args.jobs}")
     if args.address and args.backend != "ray":
-        raise SystemExit("error: --address is the Ray cluster of --backend ray")
+        refuse("--address is the Ray cluster of --backend ray")
     if args.address and args.jobs is not None:
-        raise SystemExit("error: --jobs sizes a local Ray instance; on --address the cluster's CPUs run the jobs")
+        refuse("--jobs sizes a local Ray instance; on --address the cluster's CPUs run the jobs")
+    check_output_paths(args)
     if args.backend == "ray":
         import_ray("--backend ray")  # before any work
     mode = "quick" if args.quick else "full"
