@@ -10,7 +10,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from learner.history import NULL
-from learner.tree import SACCADE_TESTS, AnchoredSaccadeTest, HistoryTest, PresenceTest, SaccadeTest
+from learner.tree import (
+    SACCADE_TESTS,
+    AnchoredSaccadeTest,
+    HistoryTest,
+    PresenceTest,
+    SaccadeTest,
+    SensorTest,
+)
 
 
 def _test_label(test) -> str:
@@ -24,6 +31,8 @@ def _test_label(test) -> str:
         return f"{'a' if test.of == 'action' else 's'}[t-{test.lag}]"
     if isinstance(test, PresenceTest):
         return f"word {test.word}\nanywhere?"
+    if isinstance(test, SensorTest):
+        return f"sensor {test.index}\n{'/'.join(map(str, test.bins_mm))} mm"
     return str(test)
 
 

@@ -52,7 +52,7 @@ from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
 from learner.refinement import best_split
-from learner.tree import HistoryTest, SaccadeTree, Traversal
+from learner.tree import HistoryTest, SaccadeTree, SensorTest, Traversal
 
 MODEL_FORMAT = "saccade-tree-model"
 MODEL_VERSION = 1
@@ -410,6 +410,7 @@ class SaccadeTreeAgent:
             config.relative_step or None,
             config.saccade_frame,
             config.anchor_reach,
+            sensors=tuple(SensorTest(i, tuple(config.sensor_bins_mm)) for i in config.sensor_indices),
         )
         self._history = History(config.history_depth)
 
@@ -423,7 +424,11 @@ class SaccadeTreeAgent:
             raise ValueError(
                 f"observation image has shape {image.shape}, the model was learned on {self.image_shape_}"
             )
-        return Percept(image, self.extractor_, history if history is not None else self._history)
+        readings = None
+        if self.config.sensor_indices and isinstance(observation, dict):
+            readings = np.asarray(observation[self.config.sensor_key], dtype=float).ravel()
+        history = history if history is not None else self._history
+        return Percept(image, self.extractor_, history, readings)
 
     # -- Table I -------------------------------------------------------------------
     def _iterate(self, env, callback: CallbackList, evaluate=None) -> None:

@@ -42,6 +42,7 @@ class CandidateGenerator:
         step: int | None = None,
         frame: str = "image",
         reach: float = 0.5,
+        sensors: tuple = (),
     ):
         if mode not in CANDIDATE_MODES:
             raise ValueError(f"candidate mode must be one of {CANDIDATE_MODES}, got {mode!r}")
@@ -61,6 +62,7 @@ class CandidateGenerator:
         self.n_saccades = int(n_saccades)
         self.mode = mode
         self.history_depth = int(history_depth)
+        self.sensors = tuple(sensors)  # SensorTests offered at every leaf, like the history's
         self.step = int(step) if step else 2 * radius
         if self.step <= 0:
             raise ValueError(f"the relative step must be positive, got {step!r}")
@@ -85,7 +87,8 @@ class CandidateGenerator:
         saccades = self._relative(centre, used, rng) if centre else []
         saccades += self._random(self.n_saccades - len(saccades), used | set(saccades), rng)
         history = [t for t in self.history_candidates() if t not in used]
-        return tuple(saccades + history)
+        sensors = [t for t in self.sensors if t not in used]
+        return tuple(saccades + history + sensors)
 
     def _test(self, x: int, y: int):
         """The saccade to pixel ``(x, y)``, or to offset ``(x, y)`` from the anchor."""

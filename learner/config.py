@@ -95,6 +95,14 @@ class AgentConfig:
     """Post-prune after learning (end of Table I)."""
     observation_key: str = "image"
     """Key of the image in dict observations (the e-puck's); ignored for image observations."""
+    sensor_indices: tuple = ()
+    """Entries of the observation's sensor vector (``sensor_key``) the tree may test beside
+    its saccades, each binned at ``sensor_bins_mm`` (docs/algorithm.md, 'Sensor tests'); empty
+    (the paper's): none. The e-puck's IR vector is ps0..ps7 then top0..top7."""
+    sensor_key: str = "ir"
+    """Key of the sensor vector in dict observations, read only when ``sensor_indices`` is set."""
+    sensor_bins_mm: tuple = (50, 70)
+    """Bin edges of a sensor test, millimetres, ascending: a reading is 0 below the first."""
     seed: int = 0
     """Seeds everything: codebook sample, candidates, exploration, environment resets."""
 
@@ -122,6 +130,11 @@ class AgentConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 0:
                 raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
+        if any(isinstance(i, bool) or int(i) != i or i < 0 for i in self.sensor_indices):
+            raise ValueError(f"sensor_indices must be whole numbers >= 0, got {self.sensor_indices!r}")
+        bins = list(self.sensor_bins_mm)
+        if not bins or bins != sorted(set(bins)) or bins[0] < 0:
+            raise ValueError(f"sensor_bins_mm must be ascending numbers >= 0, got {self.sensor_bins_mm!r}")
         if self.n_candidates + 2 * self.history_depth < 1:
             raise ValueError("a leaf needs candidates: set n_candidates >= 1 or history_depth >= 1")
         if self.extractor not in EXTRACTORS:
@@ -167,4 +180,4 @@ class AgentConfig:
             raise ValueError(
                 f"unknown agent settings {unknown}; valid settings are {sorted(known)}"
             )
-        return cls(**data)
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})

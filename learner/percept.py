@@ -19,8 +19,11 @@ from learner.history import History
 class Percept:
     """One image plus the history at the moment of a decision."""
 
-    def __init__(self, image: np.ndarray, extractor: FoaExtractor, history: History):
+    def __init__(
+        self, image: np.ndarray, extractor: FoaExtractor, history: History, readings=None
+    ):
         self.image = image
+        self.readings = readings
         self.extractor = extractor
         self.history = history
         self._words: dict[tuple[int, int], int] = {}
@@ -33,6 +36,15 @@ class Percept:
         if self._key is None and self.extractor.cache_size:
             self._key = self.extractor.image_key(self.image)
         return self._key
+
+    def reading(self, index: int) -> float:
+        """Entry ``index`` of the observation's sensor vector (``AgentConfig.sensor_key``)."""
+        if self.readings is None or not 0 <= index < len(self.readings):
+            raise ValueError(
+                f"a sensor test reads entry {index}, the observation's sensor vector has "
+                f"{0 if self.readings is None else len(self.readings)}; check sensor_key"
+            )
+        return self.readings[index]
 
     def word(self, x: int, y: int) -> int:
         """The codeword at the FOA centred at ``(x, y)``."""

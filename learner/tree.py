@@ -117,6 +117,33 @@ class PresenceTest:
         return {"kind": self.kind, "word": self.word}
 
 
+@dataclass(frozen=True)
+class SensorTest:
+    """Read the robot's own range sensor ``index`` (an entry of a vector observation such
+    as the e-puck's IR distances) and bin it at ``bins_mm`` (millimetres, ascending): the
+    value is how many bins lie at or below the reading, ``0..len(bins_mm)``. Not in the
+    paper: the "other information" of its section III.E, offered beside the saccades
+    when ``AgentConfig.sensor_indices`` names sensors (docs/algorithm.md, 'Sensor tests')."""
+
+    index: int
+    bins_mm: tuple
+
+    kind = "sensor"
+
+    def __post_init__(self):
+        if self.index < 0 or not self.bins_mm or list(self.bins_mm) != sorted(self.bins_mm):
+            raise ValueError(
+                f"a sensor test needs an index >= 0 and ascending bins, got {self.index}, {self.bins_mm}"
+            )
+
+    def read(self, percept) -> int:
+        reading_mm = 1000.0 * float(percept.reading(self.index))
+        return sum(reading_mm >= edge for edge in self.bins_mm)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "index": self.index, "bins_mm": list(self.bins_mm)}
+
+
 def test_from_dict(data: dict):
     """Inverse of ``test.to_dict()``."""
     kind = data.get("kind")
@@ -128,6 +155,8 @@ def test_from_dict(data: dict):
         return HistoryTest(int(data["lag"]), str(data["of"]))
     if kind == "presence":
         return PresenceTest(int(data["word"]))
+    if kind == "sensor":
+        return SensorTest(int(data["index"]), tuple(int(b) for b in data["bins_mm"]))
     raise ValueError(f"unknown test kind {kind!r} in {data!r}")
 
 
