@@ -19,12 +19,10 @@ answer's hit rate over every image of every class.
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import dataclass
 
 from experiments import runkit
 from experiments.training import run_training_command
-from learner import AgentConfig
 from learner.measures import (
     leaf_numbers_per_class,
     perception_cost_per_decision,
@@ -86,14 +84,6 @@ def class_images(env) -> list[list]:
     recognition = env.unwrapped
     return [list(recognition.class_images(label)) for label in range(recognition.n_classes)]
 
-
-def learn(task: RecognitionTask, config: AgentConfig, callbacks=(), progress=False):
-    """Build the task's env and agent and run Table I; return ``(agent, env, wall_seconds)``."""
-    env = task.make_env()
-    agent = agent_class(task.method)(config)
-    started = time.perf_counter()
-    agent.learn(env, callbacks=callbacks, progress=progress)
-    return agent, env, time.perf_counter() - started
 
 
 def evaluate(agent, env) -> dict:

@@ -15,12 +15,10 @@ learning_curve.png and log.mcap.
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import dataclass
 
 from experiments import runkit
 from experiments.training import run_training_command
-from learner import AgentConfig
 from learner.evaluation import policy_optimality
 from learner.measures import (
     agent_state_reduction_index,
@@ -88,14 +86,6 @@ def cell_labels(agent, env) -> dict[int, str]:
         found.setdefault(leaf, []).append(cell)
     return {leaf: ",".join(map(str, cells)) for leaf, cells in found.items()}
 
-
-def learn(task: GridworldTask, config: AgentConfig, callbacks=(), progress=False):
-    """Build the task's env and agent and run Table I; return ``(agent, env, wall_seconds)``."""
-    env = task.make_env()
-    agent = agent_class(task.method)(config)
-    started = time.perf_counter()
-    agent.learn(env, callbacks=callbacks, progress=progress)
-    return agent, env, time.perf_counter() - started
 
 
 def cell_classes(env) -> list[list]:

@@ -225,6 +225,16 @@ def _shown(key, value) -> str:
     return f"{key}={value:.3g}" if isinstance(value, float) else f"{key}={value}"
 
 
+def learn_task(task, config: AgentConfig, callbacks=(), progress=False):
+    """Build ``task``'s env and its method's agent and run Table I, with no run folder (the
+    paper's reproduction); return ``(agent, env, wall_seconds)``."""
+    env = task.make_env()
+    agent = agent_class(getattr(task, "method", "saccade-tree"))(config)
+    started = time.perf_counter()
+    agent.learn(env, callbacks=callbacks, progress=progress)
+    return agent, env, time.perf_counter() - started
+
+
 def run_training_command(
     parser, task_class, script: str, evaluate, leaf_labels, action_names, keys, argv=None
 ) -> dict:

@@ -6,6 +6,7 @@ import math
 import pytest
 
 from experiments import train_coil
+from experiments.training import learn_task
 from learner import AgentConfig
 
 
@@ -35,7 +36,7 @@ def test_recognises_every_object_and_writes_the_run_folder(tmp_path):
 def test_two_views_per_object_are_scored_and_counted():
     task = train_coil.RecognitionTask(n_objects=3, views=(0, 9))
     config = AgentConfig(max_episodes=150, codebook_images=20, seed=1)
-    agent, env, wall = train_coil.learn(task, config)
+    agent, env, wall = learn_task(task, config)
     summary = train_coil.evaluate(agent, env)
     assert summary["n_images"] == 6
     assert summary["accuracy"] * 6 == pytest.approx(round(summary["accuracy"] * 6))

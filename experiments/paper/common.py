@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
 from experiments import train_coil, train_gridworld
+from experiments.training import learn_task
 from learner import AgentConfig
 
 if TYPE_CHECKING:  # the runner imports this module
@@ -69,11 +70,11 @@ def gridworld_config(job: Job, **settings) -> AgentConfig:
 
 def gridworld_run(task, config) -> tuple:
     """Learn ``task``: the agent, its environment and the evaluation summary with the wall time."""
-    agent, env, wall = train_gridworld.learn(task, config)
+    agent, env, wall = learn_task(task, config)
     return agent, env, {**train_gridworld.evaluate(agent, env), "wall_seconds": wall}
 
 
 def recognition_run(task, config) -> dict:
     """Learn the recognition ``task``: the evaluation summary with the wall time."""
-    agent, env, wall = train_coil.learn(task, config)
+    agent, env, wall = learn_task(task, config)
     return {**train_coil.evaluate(agent, env), "wall_seconds": wall}
