@@ -158,3 +158,23 @@ def test_a_full_disk_stops_the_run_and_keeps_the_last_checkpoint(workdir, monkey
     assert stopped.value.code != 0
     kept = SaccadeTreeAgent.load(workdir / "run" / "checkpoint.json")
     assert len([r for r in kept.curve_ if r["kind"] == "policy"]) >= 1
+
+
+def test_a_deleted_log_stops_the_run_and_keeps_the_checkpoint(workdir, monkeypatch):
+    original = TrainingRun.save_checkpoint
+
+    def delete_log_then_save(self, agent):
+        os.remove(self.recorder.path)
+        original(self, agent)
+
+    monkeypatch.setattr(TrainingRun, "save_checkpoint", delete_log_then_save)
+    with pytest.raises(SystemExit, match=r"the log .*log.mcap was deleted during the run"):
+        train_gridworld.main(["--out", str(workdir / "run"), *TINY_GRID])
+    SaccadeTreeAgent.load(workdir / "run" / "checkpoint.json")
+
+
+def test_a_run_stopped_after_learning_only_evaluates_again(workdir):
+    first = tiny_gridworld(workdir / "run")
+    (workdir / "run" / "summary.json").unlink()  # as if killed while evaluating
+    again = train_gridworld.main(["--out", str(workdir / "run"), "--resume", "--quiet", "--no-log"])
+    assert again["phases"] == first["phases"] and again["n_states"] == first["n_states"]
