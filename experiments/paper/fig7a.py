@@ -135,7 +135,9 @@ def perception_rows(results: Report) -> list[tuple]:
 def report(results: Report) -> None:
     keys = ("sri", "n_states", "avg_depth")
     title = f"Fig. 7a: 4x4 grid of natural scenes, {results.profile.scene_views} views, r = 50, 5 codewords"
-    labels = [NAMES[v].replace(", ", "\n") for v in VARIANTS]
+    # Short enough for five bars side by side.
+    short = {"rlvc-own": f"RLVC-{RLVC_OWN_CODEWORDS}", "anchored": "f2\nanchored"}
+    labels = [short.get(v, NAMES[v]) for v in VARIANTS]
     found = results.bar_figure("fig7a", VARIANTS, labels, keys, title, "fig7a.png")
     rows = [row for variant in VARIANTS for row in variant_rows(results, variant, found, keys)]
     results.table(
