@@ -81,6 +81,7 @@ class TrainingRun:
     def __init__(self, parser, task_class, script: str, argv=None):
         args = self.args = parser.parse_args(argv)
         self.resumed = bool(getattr(args, "resume", False))
+        self.elapsed_before = 0.0
         if self.resumed and args.out is None:
             refuse("--resume needs --out, the run folder to continue")
         check_output_paths(args)
@@ -94,14 +95,14 @@ class TrainingRun:
             shape = image_shape(self.env, self.config)
             if len(shape) >= 2:
                 valid_centre_ranges(shape[1], shape[0], self.config.radius)
-            self.agent = self._load_checkpoint() if self.resumed else self._new_agent()
+            method = agent_class(getattr(self.task, "method", "saccade-tree"))
+            self.agent = self._load_checkpoint(method) if self.resumed else method(self.config)
         except (ValueError, TypeError, OSError) as error:
             refuse(error)
         try:
             self.run = runkit.RunFolder(args.out, script)
         except OSError as error:
             refuse(f"cannot make the run folder: {error}")
-        self.elapsed_before = self._saved_elapsed() if self.resumed else 0.0
         self.started = time.perf_counter()
         self.recorder = None
         self.write_config()
@@ -112,7 +113,8 @@ class TrainingRun:
 
     def flat_settings(self) -> dict:
         """The task's and the agent's settings in one mapping (the MCAP log's config)."""
-        return {**dataclasses.asdict(self.task), **self.config.to_dict()}
+        settings = self.settings()
+        return {**settings["task"], **settings["agent"]}
 
     def write_config(self) -> None:
         self.run.write_json("config.json", {**self.settings(), "elapsed_seconds": self.elapsed()})
@@ -121,14 +123,12 @@ class TrainingRun:
         """Training seconds, counting the runs this one resumes."""
         return self.elapsed_before + time.perf_counter() - self.started
 
-    def _new_agent(self):
-        return agent_class(getattr(self.task, "method", "saccade-tree"))(self.config)
-
     def _saved_settings(self, parser, task_class):
         folder = Path(self.args.out)
         if (folder / "summary.json").exists():
             refuse(f"{folder} is already finished (it holds summary.json); use a new --out")
         saved = self._read_config(folder)
+        self.elapsed_before = float(saved.get("elapsed_seconds", 0.0))
         task = task_class(**saved["task"])
         config = AgentConfig.from_dict(saved["agent"])
         fields = {**dataclasses.asdict(task), **config.to_dict()}
@@ -148,16 +148,14 @@ class TrainingRun:
             refuse(f"nothing to resume: {folder / 'checkpoint.json'} does not exist")
         try:
             saved = json.loads(path.read_text())
-            return {"task": dict(saved["task"]), "agent": dict(saved["agent"]), **saved}
-        except (OSError, ValueError, KeyError, TypeError) as error:
+        except (OSError, ValueError) as error:
             refuse(f"{path} does not hold the run's settings ({error}); use a new --out")
+        if not (isinstance(saved, dict) and all(isinstance(saved.get(k), dict) for k in ("task", "agent"))):
+            refuse(f"{path} does not hold the run's task and agent settings; use a new --out")
+        return saved
 
-    def _saved_elapsed(self) -> float:
-        return float(self._read_config(Path(self.args.out)).get("elapsed_seconds", 0.0))
-
-    def _load_checkpoint(self):
-        checkpoint = Path(self.args.out) / "checkpoint.json"
-        agent = agent_class(getattr(self.task, "method", "saccade-tree")).load(checkpoint)
+    def _load_checkpoint(self, method):
+        agent = method.load(Path(self.args.out) / "checkpoint.json")
         agent.check_env(self.env)
         return agent
 

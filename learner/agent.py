@@ -347,9 +347,7 @@ class SaccadeTreeAgent:
         return observation
 
     def _initialize(self, env, codebook: Codebook | None) -> None:
-        space = env.action_space
-        if not hasattr(space, "n"):
-            raise ValueError(f"Saccade-Tree needs a discrete action space, got {space}")
+        names = _action_names(env)  # a ValueError for a non-discrete space, before any work
         config = self.config
         self.rng_ = np.random.default_rng(config.seed)
         images = self._gather_codebook_images(env)
@@ -360,15 +358,15 @@ class SaccadeTreeAgent:
             raise ValueError("the codebook passed to learn() is not fitted")
         self.codebook_ = codebook
         self.image_shape_ = tuple(image.shape)
-        self.action_names_ = _action_names(env)
+        self.action_names_ = names
         self._build_perception()
         self.extractor_.check_image(image)
         self.tree_ = SaccadeTree()
-        self.q_table_ = QTable(int(space.n))
+        self.q_table_ = QTable(len(names))
         if config.root_on_previous_action:
             # Section III.B's history test, placed at the root before learning: every state
             # then knows the robot's last movement (docs/algorithm.md).
-            values = {NULL: 1, **{action: 1 for action in range(int(space.n))}}
+            values = {NULL: 1, **{action: 1 for action in range(len(names))}}
             leaves = self.tree_.split(self.tree_.root, HistoryTest(1, "action"), values)
         else:
             leaves = [self.tree_.root]
