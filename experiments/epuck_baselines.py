@@ -16,11 +16,17 @@ greedy rollouts from the held-out start poses, beside a random policy.
 
     python scripts/epuck_baselines.py                       # both, 1000 episodes each
     python scripts/epuck_baselines.py --states pose --episodes 200 --starts 5   # quick
+    python scripts/epuck_baselines.py --states pose --episodes 4000 --save oracle.json
+
+``--save`` writes the learned table (``TabularQAgent.save``) with what its states are
+(``context``: the kind, the pose cells or the FOAs and word kind, and the task), so
+that the audit of a partition (``audit_epuck.py --oracle``) reuses the pose oracle.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -35,6 +41,10 @@ from learner.tabular import TabularQAgent
 from sim.arena import ARENA_SIZE, WALL_STYLES
 
 STATES = ("pose", "words")
+CELL = 0.1
+"""Default pose cell side, metres."""
+HEADINGS = 12
+"""Default heading sectors: one per 30 degree turn."""
 
 
 class TabularState(gymnasium.Wrapper):
@@ -105,24 +115,45 @@ def fixed_foa_words(env, foas, seed: int, extractor: str | None = None):
     return state_of
 
 
-def run(kind: str, task: EpuckTask, args) -> dict:
-    env = task.make_env()
-    if kind == "pose":
-        state_of = pose_cells(args.cell, args.headings)
-    else:
-        state_of = fixed_foa_words(env, args.foas, args.seed, args.extractor)
-    wrapped = TabularState(env, state_of)
+def learn_tabular(wrapped: TabularState, episodes: int, seed: int) -> TabularQAgent:
+    """Tabular Q-learning on ``wrapped``'s states with the e-puck defaults' learning rate,
+    discount and exploration (``EPUCK_AGENT_DEFAULTS``)."""
     agent = TabularQAgent(
         learning_rate=EPUCK_AGENT_DEFAULTS["learning_rate"],
         discount=EPUCK_AGENT_DEFAULTS["discount"],
         epsilon=EPUCK_AGENT_DEFAULTS["epsilon"],
-        n_episodes=args.episodes,
-        seed=args.seed,
+        n_episodes=episodes,
+        seed=seed,
         state_key="state",
     )
+    return agent.learn(wrapped)
+
+
+def pose_context(task: EpuckTask, cell: float, headings: int) -> dict:
+    """What a saved pose table's states are: ``pose_cells(cell, headings)`` on ``task``."""
+    return {"states": "pose", "cell": cell, "headings": headings, "task": dataclasses.asdict(task)}
+
+
+def run(kind: str, task: EpuckTask, args) -> dict:
+    env = task.make_env()
+    if kind == "pose":
+        state_of = pose_cells(args.cell, args.headings)
+        context = pose_context(task, args.cell, args.headings)
+    else:
+        state_of = fixed_foa_words(env, args.foas, args.seed, args.extractor)
+        context = {
+            "states": "words",
+            "foas": args.foas,
+            "extractor": args.extractor or EPUCK_AGENT_DEFAULTS["extractor"],
+            "codebook_seed": args.seed,
+            "task": dataclasses.asdict(task),
+        }
+    wrapped = TabularState(env, state_of)
     started = time.perf_counter()
-    agent.learn(wrapped)
+    agent = learn_tabular(wrapped, args.episodes, args.seed)
     seconds = time.perf_counter() - started
+    if args.save:
+        agent.save(args.save, context)
     learned = rates(GreedyOnState(agent, wrapped), wrapped, task.eval_starts, task.eval_seed)
     tenth = max(1, args.episodes // 10)
     return {
@@ -168,12 +199,12 @@ def main(argv=None) -> list[dict]:
         help="learning episodes (default: 1000, "
         "as many as Saccade-Tree's default policy phases hold)",
     )
-    parser.add_argument("--cell", type=float, default=0.1, help="pose cell side, m (default: 0.1)")
+    parser.add_argument("--cell", type=float, default=CELL, help=f"pose cell side, m (default: {CELL})")
     parser.add_argument(
         "--headings",
         type=int,
-        default=12,
-        help="heading sectors (default: 12, one per 30 deg turn)",
+        default=HEADINGS,
+        help=f"heading sectors (default: {HEADINGS}, one per 30 deg turn)",
     )
     parser.add_argument(
         "--foas",
@@ -204,6 +235,12 @@ def main(argv=None) -> list[dict]:
         "--seed", type=int, default=0, help="seeds learning and the codebook (default: 0)"
     )
     parser.add_argument("--summary", type=Path, default=None, help="write the results as JSON here")
+    parser.add_argument(
+        "--save",
+        type=Path,
+        default=None,
+        help="write the learned table and what its states are as JSON here (one --states kind only)",
+    )
     args = parser.parse_args(argv)
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
     unknown = sorted(set(kinds) - set(STATES))
@@ -211,6 +248,10 @@ def main(argv=None) -> list[dict]:
         runkit.refuse(f"--states takes {STATES}, got {args.states!r}")
     if args.episodes < 1 or args.starts < 1 or args.cell <= 0 or args.headings < 1:
         runkit.refuse("--episodes, --starts and --headings must be >= 1 and --cell > 0")
+    if args.save and len(kinds) > 1:
+        runkit.refuse(f"--save writes one table: give one --states kind, not {args.states!r}")
+    if args.save and args.save.is_dir():
+        runkit.refuse(f"--save {args.save} is a folder; give a file name, e.g. {args.save / 'oracle.json'}")
     task = EpuckTask(eval_starts=args.starts, walls=args.walls)
     results = []
     for kind in kinds:

@@ -74,13 +74,15 @@ class QTable:
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> QTable:
+    def from_dict(cls, data: dict, state=int) -> QTable:
+        """The table :meth:`to_dict` wrote; ``state`` turns a JSON state back into a row key
+        (leaf ids: ``int``; the tabular baseline's positions: tuples, ``learner.tabular``)."""
         table = cls(data["n_actions"], data["initial_value"])
-        for state, row in data["rows"]:
+        for key, row in data["rows"]:
             row = np.asarray(row, dtype=np.float64)
             if row.shape != (table.n_actions,):
                 raise ValueError(
-                    f"Q row of state {state} has shape {row.shape}, expected ({table.n_actions},)"
+                    f"Q row of state {key} has shape {row.shape}, expected ({table.n_actions},)"
                 )
-            table.rows[int(state)] = row
+            table.rows[state(key)] = row
         return table

@@ -5,15 +5,24 @@ other hashable entry of ``info`` named by ``state_key``) and never looks at
 the image. Its states are the positions, one Q row each, learned by eq. 2
 with the same :class:`learner.qtable.QTable` and epsilon-greedy selection as
 Saccade-Tree, so that the two differ only in where their states come from
-(docs/algorithm.md, 'Tabular Q-learning').
+(docs/algorithm.md, 'Tabular Q-learning'). :meth:`TabularQAgent.save` writes the
+learned table as JSON so that another experiment can reuse it (the e-puck audit's
+pose oracle, experiments/audit_epuck.py).
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from learner.agent import NotFittedError
+from learner.jsonable import to_jsonable
 from learner.qtable import QTable
+
+TABULAR_FORMAT = "saccade-tree-tabular"
+TABULAR_VERSION = 1
 
 
 class TabularQAgent:
@@ -34,9 +43,10 @@ class TabularQAgent:
     state_key : str
         The ``info`` entry that holds the position (``"cell"`` in the gridworld).
 
-    Learned attributes (after :meth:`learn`): ``q_table_`` (a
+    Learned attributes (after :meth:`learn` or :meth:`load`): ``q_table_`` (a
     :class:`learner.qtable.QTable` keyed by position), ``curve_`` (the return
-    of each episode, in order), ``steps_`` (the steps of each episode).
+    of each episode, in order), ``steps_`` (the steps of each episode);
+    ``context_`` (after :meth:`load`): what :meth:`save` was told the states are.
     """
 
     method = "tabular"
@@ -112,24 +122,79 @@ class TabularQAgent:
 
     def act(self, info: dict) -> int:
         """The greedy action at the position ``info[state_key]`` (ties: lowest action)."""
-        if not self.is_fitted:
-            raise NotFittedError(
-                f"this {type(self).__name__} has not learned yet: call learn(env) first"
-            )
+        self._require_fitted()
         return self.q_table_.greedy(self._state(info))
 
     def summary(self) -> dict:
         """States (positions where the agent chose an action; the terminal goal never gets a row)."""
-        if not self.is_fitted:
-            raise NotFittedError(
-                f"this {type(self).__name__} has not learned yet: call learn(env) first"
-            )
+        self._require_fitted()
         return {
             "method": self.method,
             "n_states": len(self.q_table_.rows),
             "episodes": self.n_episodes,
             "last_return": self.curve_[-1],
         }
+
+    def save(self, path, context: dict | None = None) -> Path:
+        """Write the settings, the Q-table and the curve as JSON, atomically.
+
+        ``context`` (plain JSON values) says what the states are, e.g. how an experiment
+        binned the pose; :meth:`load` gives it back as ``context_``.
+        """
+        self._require_fitted()
+        path = Path(path)
+        if path.is_dir():
+            raise ValueError(f"{path} is a folder; give the table a file name, e.g. {path / 'oracle.json'}")
+        data = {
+            "format": TABULAR_FORMAT,
+            "version": TABULAR_VERSION,
+            "method": self.method,
+            "settings": {
+                "learning_rate": self.learning_rate,
+                "discount": self.discount,
+                "epsilon": self.epsilon,
+                "n_episodes": self.n_episodes,
+                "seed": self.seed,
+                "state_key": self.state_key,
+            },
+            "context": context or {},
+            "q_table": self.q_table_.to_dict(),
+            "curve": self.curve_,
+            "steps": self.steps_,
+        }
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(path.name + ".tmp")
+        temporary.write_text(json.dumps(to_jsonable(data), allow_nan=False))
+        temporary.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path) -> TabularQAgent:
+        """Read a table written by :meth:`save`; a file of another kind raises ``ValueError`` naming it."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no tabular Q file at {path}; check the path")
+        try:
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict) or data.get("format") != TABULAR_FORMAT:
+                found = data.get("format") if isinstance(data, dict) else type(data).__name__
+                raise ValueError(f"format is {found!r}, not {TABULAR_FORMAT!r}")
+            agent = cls(**data["settings"])
+            agent.q_table_ = QTable.from_dict(data["q_table"], state=_hashable)
+            agent.curve_ = [float(value) for value in data["curve"]]
+            agent.steps_ = [int(value) for value in data["steps"]]
+            agent.context_ = dict(data["context"])
+            return agent
+        except (ValueError, KeyError, TypeError) as error:
+            raise ValueError(
+                f"{path} is not a readable tabular Q table ({type(error).__name__}: {error})"
+            ) from error
+
+    def _require_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError(
+                f"this {type(self).__name__} has not learned yet: call learn(env) first"
+            )
 
     def _state(self, info: dict):
         if self.state_key not in info:
@@ -138,3 +203,8 @@ class TabularQAgent:
                 "baseline needs the true position there; set state_key"
             )
         return info[self.state_key]
+
+
+def _hashable(state):
+    """A state read back from JSON: lists (written from tuples) become tuples again."""
+    return tuple(_hashable(item) for item in state) if isinstance(state, list) else state

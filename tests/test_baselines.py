@@ -1,9 +1,12 @@
 """The tabular Q-learning baseline on the true position (paper Fig. 4a) on the real 4x4 gridworld."""
 
+import json
+
 import pytest
 from gymnasium.wrappers import TimeLimit
 
 from learner import NotFittedError
+from learner.qtable import QTable
 from learner.tabular import TabularQAgent
 from sim.gridworld import VisualGridworldEnv
 
@@ -56,3 +59,35 @@ def test_bad_settings_raise(setting, value, message):
 def test_missing_position_names_the_key(grid):
     with pytest.raises(ValueError, match="'position_id'"):
         TabularQAgent(n_episodes=1, state_key="position_id").learn(grid)
+
+
+def test_save_and_load_give_the_same_greedy_policy(grid, tmp_path):
+    agent = TabularQAgent(n_episodes=30, seed=2).learn(grid)
+    path = agent.save(tmp_path / "table.json", context={"states": "cells"})
+    again = TabularQAgent.load(path)
+    world = grid.unwrapped
+    assert [again.act({"cell": c}) for c in world.free_cells()] == [
+        agent.act({"cell": c}) for c in world.free_cells()
+    ]
+    assert again.q_table_.to_dict() == agent.q_table_.to_dict()
+    assert (again.curve_, again.steps_, again.context_) == (agent.curve_, agent.steps_, {"states": "cells"})
+    assert again.learning_rate == agent.learning_rate and again.state_key == agent.state_key
+
+
+def test_tuple_states_come_back_as_tuples(tmp_path):
+    agent = TabularQAgent(n_episodes=1, state_key="state")
+    agent.q_table_ = QTable(3)
+    agent.q_table_.row((2, 5, 11))[1] = 0.5
+    agent.curve_, agent.steps_ = [0.5], [1]
+    again = TabularQAgent.load(agent.save(tmp_path / "table.json"))
+    assert again.act({"state": (2, 5, 11)}) == 1
+    assert list(again.q_table_.rows) == [(2, 5, 11)]
+
+
+def test_load_refuses_other_files(tmp_path):
+    other = tmp_path / "model.json"
+    other.write_text(json.dumps({"format": "saccade-tree-model"}))
+    with pytest.raises(ValueError, match="not a readable tabular Q table"):
+        TabularQAgent.load(other)
+    with pytest.raises(FileNotFoundError, match="no tabular Q file"):
+        TabularQAgent.load(tmp_path / "missing.json")

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from experiments import epuck_baselines
+from experiments.epuck import EpuckTask
+from learner.tabular import TabularQAgent
 
 
 def test_pose_cells_bin_position_and_heading():
@@ -45,3 +47,21 @@ def test_both_baselines_learn_and_evaluate(tmp_path):
     assert words["n_states"] > 1, "the words at three FOAs should vary over three episodes"
     assert 0.0 <= words["empty_word_fraction"] <= 1.0
     assert summary.exists()
+
+
+def test_save_writes_the_table_and_what_its_states_are(tmp_path):
+    saved = tmp_path / "oracle.json"
+    epuck_baselines.main(["--states", "pose", "--episodes", "3", "--starts", "1", "--save", str(saved)])
+    table = TabularQAgent.load(saved)
+    assert table.context_["states"] == "pose"
+    assert (table.context_["cell"], table.context_["headings"]) == (0.1, 12)
+    assert EpuckTask(**table.context_["task"]) == EpuckTask(eval_starts=1)
+    assert table.n_episodes == 3 and len(table.curve_) == 3
+    assert all(isinstance(state, tuple) and len(state) == 3 for state in table.q_table_.rows)
+
+
+def test_save_takes_one_kind(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        epuck_baselines.main(["--save", str(tmp_path / "both.json")])
+    assert stopped.value.code == 2 and "one --states kind" in capsys.readouterr().err
+    assert not (tmp_path / "both.json").exists()
