@@ -212,7 +212,7 @@ class SaccadeTreeAgent:
         percept = self._percept(observation)
         traversal = self.tree_.traverse(percept)
         action = self.q_table_.greedy(traversal.leaf)
-        self._history.push(action, traversal.leaf)
+        self._history.push(action, traversal.leaf, percept)
         return traversal, action
 
     def perception_cost(self) -> dict:
@@ -409,8 +409,15 @@ class SaccadeTreeAgent:
             config.saccade_frame,
             config.anchor_reach,
             sensors=tuple(SensorTest(i, tuple(config.sensor_bins_mm)) for i in config.sensor_indices),
+            n_past=config.n_past_candidates,
+            past_lags=config.past_lags,
         )
-        self._history = History(config.history_depth)
+        self._history = History(self.history_length())
+
+    def history_length(self) -> int:
+        """Decisions a :class:`learner.history.History` must remember for this config's tests."""
+        config = self.config
+        return max(config.history_depth, config.past_lags if config.n_past_candidates else 0)
 
     def _draw_candidates(self, leaf: int) -> tuple:
         return self.candidates_.draw(self.tree_.path_tests(leaf), self.rng_)
@@ -517,7 +524,7 @@ class SaccadeTreeAgent:
                     values = [test.read(percept) for test in leaf.candidates]
                 observation, reward, terminated, truncated, info = env.step(action)
                 reward = float(reward)
-                history.push(action, state)
+                history.push(action, state, percept)
                 self.visits_[state] += 1
                 visited.add(state)
                 if not terminated:

@@ -13,6 +13,10 @@ With anchored saccades (``frame`` other than ``"image"``; paper section V,
 instead of pixels: within ``reach`` times half the image's width and height of
 it, the anchor itself (offset 0) standing for the image centre at the root.
 
+With ``n_past`` above 0 a leaf also gets that many FOAs of past percepts
+(:class:`learner.tree.PastSaccadeTest`), drawn uniformly over the valid centres
+and the lags ``1..past_lags``.
+
 Every FOA along a root-to-leaf path is distinct (the paper's condition), and a
 test already on the path is never offered again.
 """
@@ -23,7 +27,13 @@ import numpy as np
 
 from learner.anchor import SACCADE_FRAMES
 from learner.foa import valid_centre_ranges
-from learner.tree import SACCADE_TESTS, AnchoredSaccadeTest, HistoryTest, SaccadeTest
+from learner.tree import (
+    SACCADE_TESTS,
+    AnchoredSaccadeTest,
+    HistoryTest,
+    PastSaccadeTest,
+    SaccadeTest,
+)
 
 CANDIDATE_MODES = ("random", "relative")
 
@@ -43,6 +53,8 @@ class CandidateGenerator:
         frame: str = "image",
         reach: float = 0.5,
         sensors: tuple = (),
+        n_past: int = 0,
+        past_lags: int = 1,
     ):
         if mode not in CANDIDATE_MODES:
             raise ValueError(f"candidate mode must be one of {CANDIDATE_MODES}, got {mode!r}")
@@ -53,6 +65,7 @@ class CandidateGenerator:
         self.frame = frame
         # Where saccades may go: FOA centres in the image, or offsets from the anchor.
         self.xs, self.ys = valid_centre_ranges(width, height, radius)
+        self.image_xs, self.image_ys = self.xs, self.ys  # past FOAs are image-locked
         if frame != "image":
             if not 0 < reach <= 2:
                 raise ValueError(f"the anchor reach must be in (0, 2], got {reach!r}")
@@ -63,6 +76,11 @@ class CandidateGenerator:
         self.mode = mode
         self.history_depth = int(history_depth)
         self.sensors = tuple(sensors)  # SensorTests offered at every leaf, like the history's
+        if int(n_past) != n_past or n_past < 0 or int(past_lags) != past_lags or past_lags < 1:
+            raise ValueError(
+                f"past candidates need a count >= 0 and lags >= 1, got {n_past!r}, {past_lags!r}"
+            )
+        self.n_past, self.past_lags = int(n_past), int(past_lags)
         self.step = int(step) if step else 2 * radius
         if self.step <= 0:
             raise ValueError(f"the relative step must be positive, got {step!r}")
@@ -86,9 +104,10 @@ class CandidateGenerator:
             centre = self._point(saccades_on_path[-1])
         saccades = self._relative(centre, used, rng) if centre else []
         saccades += self._random(self.n_saccades - len(saccades), used | set(saccades), rng)
+        past = self._past(used, rng)
         history = [t for t in self.history_candidates() if t not in used]
         sensors = [t for t in self.sensors if t not in used]
-        return tuple(saccades + history + sensors)
+        return tuple(saccades + past + history + sensors)
 
     def _test(self, x: int, y: int):
         """The saccade to pixel ``(x, y)``, or to offset ``(x, y)`` from the anchor."""
@@ -116,6 +135,21 @@ class CandidateGenerator:
                 )
             )
             test = self._test(x, y)
+            if test not in used and test not in found:
+                found.append(test)
+        return found
+
+    def _past(self, used, rng) -> list:
+        """``n_past`` distinct FOAs of past percepts, none already on the path."""
+        found: list = []
+        for _ in range(100 * max(self.n_past, 1)):
+            if len(found) >= self.n_past:
+                break
+            test = PastSaccadeTest(
+                int(rng.integers(self.image_xs.start, self.image_xs.stop)),
+                int(rng.integers(self.image_ys.start, self.image_ys.stop)),
+                int(rng.integers(1, self.past_lags + 1)),
+            )
             if test not in used and test not in found:
                 found.append(test)
         return found

@@ -43,6 +43,12 @@ class AgentConfig:
     (y) of the anchor (docs/algorithm.md, 'Anchored saccades'); ignored for ``image``."""
     history_depth: int = 0
     """``n`` of eq. 7: lags of previous actions and states offered as candidates (section III.B)."""
+    n_past_candidates: int = 0
+    """Candidate FOAs of past percepts per leaf: tests of the word a FOA showed ``1..past_lags``
+    decisions ago (:class:`learner.tree.PastSaccadeTest`, U-Tree's memory of observations;
+    docs/algorithm.md, 'Memory of what was seen'). 0 (the paper): none."""
+    past_lags: int = 1
+    """How far back past-percept candidates look, in decisions."""
     learning_rate: float = 0.5
     """``alpha`` of eq. 2."""
     discount: float = 0.9
@@ -110,6 +116,7 @@ class AgentConfig:
         positive_ints = (
             "radius",
             "n_codewords",
+            "past_lags",
             "max_episodes",
             "max_iterations",
             "codebook_images",
@@ -121,6 +128,7 @@ class AgentConfig:
         for name in (
             "n_candidates",
             "history_depth",
+            "n_past_candidates",
             "mem_threshold",
             "min_child_items",
             "relative_step",
@@ -135,8 +143,15 @@ class AgentConfig:
         bins = list(self.sensor_bins_mm)
         if not bins or bins != sorted(set(bins)) or bins[0] < 0:
             raise ValueError(f"sensor_bins_mm must be ascending numbers >= 0, got {self.sensor_bins_mm!r}")
-        if self.n_candidates + 2 * self.history_depth < 1:
-            raise ValueError("a leaf needs candidates: set n_candidates >= 1 or history_depth >= 1")
+        if self.n_candidates + 2 * self.history_depth + self.n_past_candidates < 1:
+            raise ValueError(
+                "a leaf needs candidates: set n_candidates, history_depth or n_past_candidates >= 1"
+            )
+        if self.n_past_candidates and self.saccade_frame != "image":
+            raise ValueError(
+                f"past-percept candidates are image-locked FOAs; use saccade_frame='image' "
+                f"with n_past_candidates, got {self.saccade_frame!r}"
+            )
         if self.extractor not in EXTRACTORS:
             raise ValueError(f"extractor must be one of {EXTRACTORS}, got {self.extractor!r}")
         if self.candidate_mode not in CANDIDATE_MODES:

@@ -11,6 +11,9 @@ An internal node holds one test and a child per value observed at it:
   state test's children are keyed by node ids: its value is "the child node
   whose subtree held the state at that lag", found by walking up from the
   recorded leaf, so the test keeps its meaning when those leaves are split;
+- :class:`PastSaccadeTest` (U-Tree's memory of past observations): the word at
+  the FOA ``(x, y)`` of the percept ``lag`` steps ago, ``NULL`` before the
+  episode start: what the robot saw, not only what it did;
 - :class:`PresenceTest` (the RLVC baseline): does word ``w`` occur anywhere in
   the image (1) or not (0).
 
@@ -103,6 +106,35 @@ class HistoryTest:
 
 
 @dataclass(frozen=True)
+class PastSaccadeTest:
+    """The word at the FOA centred at ``(x, y)`` of the image seen ``lag`` decisions ago.
+
+    Section III.B's history holds actions and states; this test reads what a FOA of a
+    past percept showed (the memory of observations of McCallum's U-Tree), ``NULL``
+    before the episode start. It looks at no FOA of the current image, so it is not
+    part of the scanpath; the past image's words are read once (memoised in its
+    :class:`learner.percept.Percept`) and counted in the perception cost as any FOA.
+    """
+
+    x: int
+    y: int
+    lag: int
+
+    kind = "past-saccade"
+
+    def __post_init__(self):
+        if self.lag < 1:
+            raise ValueError(f"a past saccade's lag must be >= 1, got {self.lag!r}")
+
+    def read(self, percept) -> int:
+        past = percept.history.percept(self.lag)
+        return NULL if past is None else past.word(self.x, self.y)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "x": self.x, "y": self.y, "lag": self.lag}
+
+
+@dataclass(frozen=True)
 class PresenceTest:
     """RLVC's test: does codeword ``word`` occur anywhere in the image."""
 
@@ -153,6 +185,8 @@ def test_from_dict(data: dict):
         return AnchoredSaccadeTest(int(data["dx"]), int(data["dy"]), bool(data["similarity"]))
     if kind == "history":
         return HistoryTest(int(data["lag"]), str(data["of"]))
+    if kind == "past-saccade":
+        return PastSaccadeTest(int(data["x"]), int(data["y"]), int(data["lag"]))
     if kind == "presence":
         return PresenceTest(int(data["word"]))
     if kind == "sensor":

@@ -2,6 +2,7 @@
 
 import gymnasium
 import numpy as np
+import pytest
 from gymnasium.wrappers import TimeLimit
 
 from learner import SaccadeTreeAgent
@@ -38,11 +39,15 @@ class ScrambledTruth(gymnasium.Wrapper):
         return observation, reward, terminated, truncated, self._scramble(info)
 
 
-def learned_model(scramble_seed=None):
+#: Every kind of memory the learner may read: past actions and states, past percepts' FOAs.
+MEMORIES = {"history": {}, "past percepts": {"n_past_candidates": 8, "past_lags": 2}}
+
+
+def learned_model(scramble_seed=None, memory=()):
     env = TimeLimit(EpuckServoEnv(forward_distance=0.08), max_episode_steps=10)
     if scramble_seed is not None:
         env = ScrambledTruth(env, scramble_seed)
-    agent = SaccadeTreeAgent(**SETTINGS).learn(env)
+    agent = SaccadeTreeAgent(**SETTINGS, **dict(memory)).learn(env)
     model = agent.to_dict()
     decisions = []
     for seed in range(3):
@@ -55,11 +60,17 @@ def learned_model(scramble_seed=None):
     return model, decisions
 
 
-def test_decisions_do_not_depend_on_the_true_pose():
-    honest, honest_decisions = learned_model()
+@pytest.mark.parametrize("memory", list(MEMORIES))
+def test_decisions_do_not_depend_on_the_true_pose(memory):
+    settings = MEMORIES[memory]
+    honest, honest_decisions = learned_model(memory=settings)
     assert len(honest["tree"]["nodes"]) > 1  # it did learn a tree
+    if settings:  # the memory under test was offered to every leaf
+        assert any(
+            c["kind"] == "past-saccade" for n in honest["tree"]["nodes"] for c in n["candidates"]
+        )
     for seed in (1, 2):
-        scrambled, scrambled_decisions = learned_model(seed)
+        scrambled, scrambled_decisions = learned_model(seed, settings)
         assert scrambled["tree"] == honest["tree"]
         assert scrambled["q_table"] == honest["q_table"]
         assert scrambled_decisions == honest_decisions
