@@ -12,6 +12,7 @@ import importlib
 COMMANDS = {
     "train-epuck": "train_epuck",
     "eval-epuck": "eval_epuck",
+    "audit-epuck": "audit_epuck",
     "epuck-baselines": "epuck_baselines",
     "epuck-video": "epuck_video",
     "epuck-pictures": "epuck_pictures",

@@ -206,12 +206,16 @@ class SaccadeTreeAgent:
         """The greedy action for ``observation``, given this episode's history so far."""
         return self.decide(observation)[1]
 
-    def decide(self, observation) -> tuple[Traversal, int]:
-        """Traverse the tree on ``observation`` (history included); return the traversal and greedy action."""
+    def decide(self, observation, choose=None) -> tuple[Traversal, int]:
+        """Traverse the tree on ``observation`` (history included); return the traversal and the
+        action taken, which the history records: the greedy one, or ``choose(traversal, greedy)``
+        where given (another policy on the same leaves, e.g. experiments/audit_epuck.py's bound)."""
         self._require_fitted()
         percept = self._percept(observation)
         traversal = self.tree_.traverse(percept)
         action = self.q_table_.greedy(traversal.leaf)
+        if choose is not None:
+            action = int(choose(traversal, action))
         self._history.push(action, traversal.leaf, percept)
         return traversal, action
 
