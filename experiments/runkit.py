@@ -67,8 +67,9 @@ def add_dataclass_arguments(
                 flag, default=default, type=_parse_list, metavar="N,N,...", help=help_text
             )
         else:
-            kind = (
-                type(default) if default is not None else (int if "int" in str(field.type) else str)
+            named = str(field.type)  # an optional setting's type, e.g. "float | None"
+            kind = type(default) if default is not None else next(
+                (t for t in (int, float) if t.__name__ in named), str
             )
             group.add_argument(flag, default=default, type=kind, help=help_text)
     return group

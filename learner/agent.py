@@ -451,7 +451,7 @@ class SaccadeTreeAgent:
         """
         config = self.config
         n_actions = self.q_table_.n_actions
-        memories, stats = self._run_phase(env, TREE_UPDATE, callback)
+        memories, stats = self._run_phase(env, TREE_UPDATE, callback, epsilon=config.update_epsilon)
         aliased = [
             leaf
             for leaf, memory in sorted(memories.items())

@@ -57,6 +57,12 @@ class AgentConfig:
     """Action selection in both phases: ``epsilon-greedy`` or ``softmax``."""
     epsilon: float = 0.2
     """Exploration rate of epsilon-greedy selection."""
+    update_epsilon: float | None = None
+    """Exploration rate of the tree-update phases (Q fixed), if not ``epsilon`` (None, the
+    paper's: memory is gathered with the policy phase's selection). Q is not learned there,
+    so exploring more costs no learning; it gives the actions the greedy policy rarely takes
+    the memory items whose TD errors show where another action would pay (docs/algorithm.md,
+    'Learning')."""
     temperature: float = 0.1
     """Temperature of softmax selection."""
     max_episodes: int = 100
@@ -173,6 +179,8 @@ class AgentConfig:
             raise ValueError(f"learning_rate must be in (0, 1], got {self.learning_rate!r}")
         if not 0 <= self.discount <= 1:
             raise ValueError(f"discount must be in [0, 1], got {self.discount!r}")
+        if self.update_epsilon is not None and not 0 <= self.update_epsilon <= 1:
+            raise ValueError(f"update_epsilon must be in [0, 1] or None, got {self.update_epsilon!r}")
         for name in ("epsilon", "settle_epsilon"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")

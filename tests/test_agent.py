@@ -233,3 +233,14 @@ def test_saving_onto_a_folder_is_refused_and_leaves_nothing(learned, tmp_path):
     with pytest.raises(ValueError, match="is a folder"):
         agent.save(folder)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+def test_update_epsilon_explores_only_the_tree_update_phases(grid):
+    settings = dict(seed=0, max_episodes=10, max_iterations=2)
+    same = SaccadeTreeAgent(**settings).learn(grid).to_dict()
+    named = SaccadeTreeAgent(update_epsilon=0.2, **settings).learn(grid).to_dict()
+    assert named["tree"] == same["tree"] and named["q_table"] == same["q_table"]
+    wider = SaccadeTreeAgent(update_epsilon=1.0, **settings).learn(grid).to_dict()
+    assert wider["tree"] != same["tree"]
+    with pytest.raises(ValueError, match="update_epsilon"):
+        AgentConfig(update_epsilon=1.5)
