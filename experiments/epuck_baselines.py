@@ -13,8 +13,12 @@ greedy rollouts from the held-out start poses, beside a random policy.
   image (``--foas``), read as the default Saccade-Tree agent reads them (word kind,
   radius, codebook; ``--extractor`` another word kind). It tells how much the words
   at a few FOAs say about where to go.
+- ``ppo``: not tabular: stable-baselines3's PPO (``CnnPolicy``) on the whole camera
+  image, downscaled (``experiments/ppo_baseline.py``; the ``sb3`` extra), trained for
+  ``--steps`` environment steps: what a user of deep RL would pick.
 
-    python scripts/epuck_baselines.py                       # both, 1000 episodes each
+    python scripts/epuck_baselines.py                       # pose and words, 1000 episodes each
+    python scripts/epuck_baselines.py --method ppo --steps 512 --starts 5   # quick PPO
     python scripts/epuck_baselines.py --states pose --episodes 200 --starts 5   # quick
     python scripts/epuck_baselines.py --states pose --episodes 4000 --save oracle.json
 
@@ -33,14 +37,14 @@ from pathlib import Path
 
 import gymnasium
 
-from experiments import runkit
+from experiments import ppo_baseline, runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
 from learner import AgentConfig
 from learner.foa import EXTRACTORS, FoaExtractor, make_codebook
 from learner.tabular import TabularQAgent
 from sim.arena import ARENA_SIZE, WALL_STYLES
 
-STATES = ("pose", "words")
+STATES = ("pose", "words", "ppo")
 CELL = 0.1
 """Default pose cell side, metres."""
 HEADINGS = 12
@@ -190,7 +194,11 @@ def main(argv=None) -> list[dict]:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--states", default="pose,words", help=f"comma-separated, of {STATES} (default: both)"
+        "--method",
+        "--states",
+        dest="states",
+        default="pose,words",
+        help=f"comma-separated, of {STATES} (default: pose,words)",
     )
     parser.add_argument(
         "--episodes",
@@ -241,6 +249,7 @@ def main(argv=None) -> list[dict]:
         default=None,
         help="write the learned table and what its states are as JSON here (one --states kind only)",
     )
+    runkit.add_dataclass_arguments(parser, ppo_baseline.PpoSettings, title="ppo (--method ppo)")
     args = parser.parse_args(argv)
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
     unknown = sorted(set(kinds) - set(STATES))
@@ -252,9 +261,20 @@ def main(argv=None) -> list[dict]:
         runkit.refuse(f"--save writes one table: give one --states kind, not {args.states!r}")
     if args.save and args.save.is_dir():
         runkit.refuse(f"--save {args.save} is a folder; give a file name, e.g. {args.save / 'oracle.json'}")
+    settings = runkit.dataclass_from_args(ppo_baseline.PpoSettings, args)
+    if "ppo" in kinds:
+        if args.save:
+            runkit.refuse("--save writes a tabular baseline's table; --method ppo has none")
+        if settings.problems():
+            runkit.refuse("; ".join(settings.problems()))
+        ppo_baseline.require_sb3()
     task = EpuckTask(eval_starts=args.starts, walls=args.walls)
     results = []
     for kind in kinds:
+        if kind == "ppo":
+            results.append(ppo_baseline.run(task, settings, args.seed))
+            print(ppo_baseline.describe(results[-1]), flush=True)
+            continue
         result = run(kind, task, args)
         results.append(result)
         print(
