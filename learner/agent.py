@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +35,7 @@ from tqdm.auto import tqdm
 from learner.candidates import CandidateGenerator
 from learner.codebook import Codebook
 from learner.config import AgentConfig
+from learner.episodes import EpisodeRecord, PhaseStats, phase_stats
 from learner.events import (
     POLICY,
     TREE_UPDATE,
@@ -48,6 +48,7 @@ from learner.events import (
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
+from learner.parallel import run_phase
 from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
@@ -62,17 +63,6 @@ DEFAULT_STEP_SECONDS = 0.1
 
 class NotFittedError(RuntimeError):
     """The agent was asked to act before it learned (or loaded) a model."""
-
-
-@dataclass
-class PhaseStats:
-    """What one phase measured."""
-
-    mean_return: float
-    success_rate: float
-    mean_abs_delta: float
-    steps: int
-    visited: frozenset
 
 
 class SaccadeTreeAgent:
@@ -93,6 +83,7 @@ class SaccadeTreeAgent:
             raise ValueError("give either config= or keyword settings, not both")
         self.config = config if config is not None else AgentConfig(**settings)
         self.tree_: SaccadeTree | None = None
+        self._pool = None  # the WorkerPool of the learn() call in progress, if workers > 1
 
     # -- public API ----------------------------------------------------------------
     @property
@@ -109,6 +100,7 @@ class SaccadeTreeAgent:
         on_iteration=None,
         codebook: Codebook | None = None,
         evaluate=None,
+        pool=None,
     ) -> SaccadeTreeAgent:
         """Run Table I on ``env`` (a Gymnasium environment with a discrete action space).
 
@@ -133,6 +125,9 @@ class SaccadeTreeAgent:
             phase's record of ``curve_``, sent with its :class:`PhaseEvent` and shown in
             the progress bar. It must leave the agent's random generator alone (greedy
             rollouts do), so that it never changes what is learned.
+        pool : learner.pool.WorkerPool, optional
+            ``config.workers`` processes, each with its own env like ``env``: needed when
+            ``workers > 1`` (learner/parallel.py says what runs where).
         """
         callback = CallbackList(
             list(callbacks) if not isinstance(callbacks, Callback) else [callbacks]
@@ -148,6 +143,7 @@ class SaccadeTreeAgent:
             self.finished_ = False
             self.converged_ = False
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
+        self._pool = self._check_pool(pool)
         bar = tqdm(
             total=bound,
             initial=min(self.call_iteration_, bound),
@@ -171,11 +167,24 @@ class SaccadeTreeAgent:
                     on_iteration(self)
         finally:
             bar.close()
+            self._pool = None
         if self.config.prune:
             prune(self.tree_, self.q_table_, self.visits_)
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
         self.call_iteration_ = None
         return self
+
+    def _check_pool(self, pool):
+        """The pool to run episodes on: None for ``workers = 1``, else ``pool`` of that size."""
+        workers = self.config.workers
+        if pool is not None and len(pool) != workers:
+            raise ValueError(f"the pool has {len(pool)} workers, the agent's config asks for {workers}")
+        if workers > 1 and pool is None:
+            raise ValueError(
+                f"workers={workers} needs learn(env, pool=WorkerPool({workers}, env_factory)) "
+                "(learner.pool): each worker builds its own env"
+            )
+        return pool if workers > 1 else None
 
     def check_env(self, env) -> None:
         """Refuse an env other than the kind the model was learned on: a ValueError naming
@@ -502,104 +511,140 @@ class SaccadeTreeAgent:
         return n_splits
 
     def _run_phase(self, env, kind: str, callback: CallbackList, epsilon: float | None = None):
-        """``max_episodes`` episodes; Q-learning in a policy phase, memories in a tree-update phase."""
-        config = self.config
-        epsilon = config.epsilon if epsilon is None else epsilon
+        """``max_episodes`` episodes; Q-learning in a policy phase, memories in a tree-update phase.
+
+        With ``workers > 1`` the episodes run on the worker pool (learner/parallel.py);
+        otherwise one after another on ``env``, as here."""
+        epsilon = self.config.epsilon if epsilon is None else epsilon
+        if self._pool is not None:
+            return run_phase(self, self._pool, env, kind, callback, epsilon)
         memories: dict[int, LeafMemory] = {}
-        history = self._history
-        returns, successes, abs_deltas, visited = [], 0, [], set()
-        for _ in range(config.max_episodes):
+        episodes = []
+        for _ in range(self.config.max_episodes):
             episode = self.episode_index_
             self.episode_index_ += 1
-            full = callback.wants_full_episode(episode)
             observation, info = self._reset(env)
-            history.reset()
-            percept = self._percept(observation)
-            traversal = self.tree_.traverse(percept, count=True)
-            episode_time = float(info.get("time", 0.0))
-            episode_return, step, reward = 0.0, 0, 0.0
-            while True:
-                state = traversal.leaf
-                action = self.q_table_.select(
-                    state, self.rng_, config.selection, epsilon, config.temperature
-                )
-                if kind == TREE_UPDATE:
-                    leaf = self.tree_.nodes[state]
-                    values = [test.read(percept) for test in leaf.candidates]
-                observation, reward, terminated, truncated, info = env.step(action)
-                reward = float(reward)
-                history.push(action, state, percept)
-                self.visits_[state] += 1
-                visited.add(state)
-                if not terminated:
-                    next_percept = self._percept(observation)
-                    next_traversal = self.tree_.traverse(next_percept, count=True)
-                next_state = state if terminated else next_traversal.leaf
-                if kind == POLICY:
-                    delta = self.q_table_.update(
-                        state,
-                        action,
-                        reward,
-                        next_state,
-                        terminated,
-                        config.learning_rate,
-                        config.discount,
-                    )
-                else:
-                    delta = self.q_table_.td_error(
-                        state, action, reward, next_state, terminated, config.discount
-                    )
-                    memory = memories.get(state)
-                    if memory is None:
-                        memory = memories[state] = LeafMemory(leaf.candidates)
-                    memory.add(values, action, delta)
-                abs_deltas.append(abs(delta))
-                episode_return += reward
-                now = float(info.get("time", episode_time + DEFAULT_STEP_SECONDS))
-                self.clock_ns_ += max(1, int(round((now - episode_time) * 1e9)))
-                episode_time = now
-                if full:
-                    callback.on_step(
-                        StepEvent(
-                            time_ns=self.clock_ns_,
-                            phase=self.phase_index_,
-                            phase_kind=kind,
-                            episode=episode,
-                            step=step,
-                            image=percept.image,
-                            scanpath=traversal.scanpath,
-                            words=traversal.words,
-                            radius=config.radius,
-                            state=state,
-                            action=action,
-                            action_name=self.action_names_[action],
-                            reward=reward,
-                            td_error=delta,
-                            terminated=bool(terminated),
-                            truncated=bool(truncated),
-                            info=info,
-                        )
-                    )
-                step += 1
-                if terminated or truncated:
-                    break
-                percept, traversal = next_percept, next_traversal
-            success = bool(terminated and reward > 0)
-            successes += success
-            returns.append(episode_return)
-            callback.on_episode_end(
-                EpisodeEvent(
-                    self.clock_ns_, self.phase_index_, kind, episode, step, episode_return, success
-                )
+            record = self._run_episode(
+                env, observation, info, kind, epsilon, self.rng_, memories, callback, episode
             )
-        stats = PhaseStats(
-            mean_return=float(np.mean(returns)),
-            success_rate=successes / config.max_episodes,
-            mean_abs_delta=float(np.mean(abs_deltas)) if abs_deltas else 0.0,
-            steps=len(abs_deltas),
-            visited=frozenset(visited),
+            self._end_episode(record, callback)
+            episodes.append(record)
+        return memories, phase_stats(episodes, self.config.max_episodes)
+
+    def _run_episode(
+        self, env, observation, info, kind, epsilon, rng, memories, callback, episode
+    ) -> EpisodeRecord:
+        """One episode from a reset's ``observation`` and ``info``, the tree fixed: Q-learning
+        (eq. 2) in a policy phase, or memory items (eq. 5, 8) added to ``memories`` in a
+        tree-update phase; actions drawn with ``rng``; every step reported to ``callback``
+        if it wants ``episode`` in full."""
+        config = self.config
+        full = callback.wants_full_episode(episode)
+        history = self._history
+        percept, traversal = self._first_percept(observation, history)
+        started_ns, episode_time = self.clock_ns_, float(info.get("time", 0.0))
+        episode_return, step, reward, abs_deltas, visited = 0.0, 0, 0.0, [], set()
+        while True:
+            state = traversal.leaf
+            action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
+            if kind == TREE_UPDATE:
+                leaf = self.tree_.nodes[state]
+                values = [test.read(percept) for test in leaf.candidates]
+            reward, terminated, truncated, info, next_percept, next_traversal = self._advance(
+                env, history, percept, state, action
+            )
+            self.visits_[state] += 1
+            visited.add(state)
+            next_state = state if terminated else next_traversal.leaf
+            if kind == POLICY:
+                delta = self._q_update(state, action, reward, next_state, terminated)
+            else:
+                delta = self.q_table_.td_error(
+                    state, action, reward, next_state, terminated, config.discount
+                )
+                memory = memories.get(state)
+                if memory is None:
+                    memory = memories[state] = LeafMemory(leaf.candidates)
+                memory.add(values, action, delta)
+            abs_deltas.append(abs(delta))
+            episode_return += reward
+            episode_time = self._advance_clock(info, episode_time)
+            if full:
+                callback.on_step(
+                    self._step_event(kind, episode, step, percept.image, traversal, state, action,
+                                     reward, delta, terminated, truncated, info)
+                )
+            step += 1
+            if terminated or truncated:
+                break
+            percept, traversal = next_percept, next_traversal
+        return EpisodeRecord(
+            episode, kind, step, episode_return, bool(terminated and reward > 0), abs_deltas,
+            visited, self.clock_ns_ - started_ns,
         )
-        return memories, stats
+
+    def _first_percept(self, observation, history: History):
+        """An episode's first percept and traversal (the history emptied first)."""
+        history.reset()
+        percept = self._percept(observation, history)
+        return percept, self.tree_.traverse(percept, count=True)
+
+    def _advance(self, env, history: History, percept, state: int, action: int):
+        """Take ``action`` in ``state`` (decided on ``percept``), record it in the history and
+        perceive the result: ``(reward, terminated, truncated, info, next percept, next
+        traversal)``, the last two None after a terminal step."""
+        observation, reward, terminated, truncated, info = env.step(action)
+        history.push(action, state, percept)
+        if terminated:
+            return float(reward), terminated, truncated, info, None, None
+        next_percept = self._percept(observation, history)
+        return float(reward), terminated, truncated, info, next_percept, self.tree_.traverse(
+            next_percept, count=True
+        )
+
+    def _q_update(self, state, action, reward, next_state, terminated) -> float:
+        """Q-learning (eq. 2) with this config's rate and discount; returns ``Delta_t``."""
+        config = self.config
+        return self.q_table_.update(
+            state, action, reward, next_state, terminated, config.learning_rate, config.discount
+        )
+
+    def _advance_clock(self, info, episode_time: float) -> float:
+        """Move the simulated clock by one step (the env's ``info["time"]``, else
+        DEFAULT_STEP_SECONDS); returns the episode's time after the step."""
+        now = float(info.get("time", episode_time + DEFAULT_STEP_SECONDS))
+        self.clock_ns_ += max(1, int(round((now - episode_time) * 1e9)))
+        return now
+
+    def _step_event(self, kind, episode, step, image, traversal, state, action, reward, delta,
+                    terminated, truncated, info) -> StepEvent:
+        return StepEvent(
+            time_ns=self.clock_ns_,
+            phase=self.phase_index_,
+            phase_kind=kind,
+            episode=episode,
+            step=step,
+            image=image,
+            scanpath=traversal.scanpath,
+            words=traversal.words,
+            radius=self.config.radius,
+            state=state,
+            action=action,
+            action_name=self.action_names_[action],
+            reward=reward,
+            td_error=delta,
+            terminated=bool(terminated),
+            truncated=bool(truncated),
+            info=info,
+        )
+
+    def _end_episode(self, record: EpisodeRecord, callback: CallbackList) -> None:
+        callback.on_episode_end(
+            EpisodeEvent(
+                self.clock_ns_, self.phase_index_, record.kind, record.episode, record.steps,
+                record.episode_return, record.success,
+            )
+        )
 
     def _reset(self, env):
         if self._env_seed is not None:

@@ -62,6 +62,25 @@ def gradient_features(lightness: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.array([*histogram, magnitude.mean()], dtype=np.float32)
 
 
+def disc_mean_and_spread(lab_crop: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``(mean L*, mean a*, mean b*, std L*)`` over the ``mask`` pixels of an 8-bit L*a*b* crop.
+
+    The same float32 numbers as ``lab = lab_crop[mask].astype(np.float32)`` followed by
+    ``lab.mean(axis=0)`` and ``lab[:, 0].std()``, in a third of the time (docs/performance.md,
+    'Profile'): the sums of 8-bit values are exact in float64 (a dot product with the mask),
+    divided as numpy's mean divides them (in float64, then rounded to float32), and the
+    spread repeats numpy's ``_var`` step by step (float32 squares, pairwise float32 sum).
+    """
+    count = np.intp(np.count_nonzero(mask))
+    sums = mask.ravel().astype(np.float64) @ lab_crop.reshape(-1, 3)
+    mean = (sums / count).astype(np.float32)
+    deviations = lab_crop[:, :, 0][mask].astype(np.float32)
+    deviations -= mean[0]
+    deviations *= deviations
+    spread = np.sqrt(np.float32(float(np.add.reduce(deviations)) / count))
+    return np.array([mean[0], mean[1], mean[2], spread], dtype=np.float32)
+
+
 def colour_features(
     image: np.ndarray, x: int, y: int, mask: np.ndarray, gradient: bool = False
 ) -> np.ndarray:
@@ -75,8 +94,7 @@ def colour_features(
     if crop.ndim == 2 or crop.shape[2] == 1:
         crop = cv2.cvtColor(np.ascontiguousarray(crop.reshape(crop.shape[:2])), cv2.COLOR_GRAY2RGB)
     lab_crop = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)
-    lab = lab_crop[mask].astype(np.float32)
-    colour = np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
+    colour = disc_mean_and_spread(lab_crop, mask)
     if not gradient:
         return colour
     return np.concatenate([colour, gradient_features(np.ascontiguousarray(lab_crop[:, :, 0]), mask)])

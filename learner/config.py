@@ -117,6 +117,12 @@ class AgentConfig:
     """Bin edges of a sensor test, millimetres, ascending: a reading is 0 below the first."""
     seed: int = 0
     """Seeds everything: codebook sample, candidates, exploration, environment resets."""
+    workers: int = 1
+    """Processes that run the episodes (learner/parallel.py): 1 (the paper's) runs them in
+    this process one after another; N > 1 runs tree-update episodes and greedy rollouts on
+    N worker processes, each with its own env, and N envs side by side in policy phases.
+    A seed and a worker count always learn the same model; another count learns another
+    (docs/algorithm.md, 'Parallel phases')."""
 
     def __post_init__(self):
         positive_ints = (
@@ -126,6 +132,7 @@ class AgentConfig:
             "max_episodes",
             "max_iterations",
             "codebook_images",
+            "workers",
         )
         for name in positive_ints:
             value = getattr(self, name)

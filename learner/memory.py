@@ -29,6 +29,14 @@ class LeafMemory:
         self._actions.append(int(action))
         self._deltas.append(float(delta))
 
+    def extend(self, other: LeafMemory) -> None:
+        """Append ``other``'s items (gathered under the same candidates) after these."""
+        if other.candidates != self.candidates:
+            raise ValueError("memories of different candidate tests cannot be joined")
+        self._values += other._values
+        self._actions += other._actions
+        self._deltas += other._deltas
+
     def __len__(self) -> int:
         return len(self._actions)
 

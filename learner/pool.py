@@ -1,0 +1,204 @@
+"""Worker processes, each with its own environment, that run episodes for the learner.
+
+A :class:`WorkerPool` starts ``n_workers`` processes (``spawn``: nothing of the parent's
+MuJoCo or OpenGL state is inherited) and keeps them for as long as it is open, one
+``learn()`` call or a whole command. Each worker builds its environment once, from a
+picklable factory (e.g. ``experiments.epuck.EpuckTask().make_env``), on its first
+task, and holds a copy of the agent that :meth:`WorkerPool.load` sends it. A task is
+a module-level function ``function(worker, *args)`` with ``worker`` the
+:class:`Worker` (its ``env`` and ``agent``); what it returns is sent back.
+
+:mod:`learner.parallel` runs Table I's phases on a pool (docs/performance.md, 'Workers').
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from collections import deque
+from multiprocessing.connection import wait
+
+
+def usable_cores() -> int:
+    """The processors this process may run on (its affinity mask), at least 1."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+class WorkerError(RuntimeError):
+    """A task failed in a worker; the message holds the worker's traceback."""
+
+
+class Worker:
+    """What a worker process holds: its environment (built on first use) and the agent sent to it."""
+
+    def __init__(self, env_factory):
+        self.env_factory = env_factory
+        self._env = None
+        self.agent = None
+        self.percept = None  # the decision in progress of a policy phase's episode
+        self.loaded_visits: dict[int, dict[int, int]] = {}
+
+    @property
+    def env(self):
+        if self._env is None:
+            self._env = self.env_factory()
+        return self._env
+
+    def load(self, model: dict) -> None:
+        """Rebuild the agent from ``model`` (``agent.to_dict()``), keeping the word cache when
+        the codebook is the one already held (words depend on the codebook only)."""
+        from learner.agent import SaccadeTreeAgent
+
+        agent = SaccadeTreeAgent.from_dict(model)
+        if self.agent is not None and self.agent.codebook_.to_dict() == model["codebook"]:
+            agent.extractor_ = self.agent.extractor_
+        self.agent = agent
+        self.loaded_visits = {i: dict(node.visits) for i, node in agent.tree_.nodes.items()}
+
+    def close(self) -> None:
+        if self._env is not None:
+            self._env.close()
+
+
+def _serve(connection, env_factory) -> None:
+    """A worker's loop: run each ``(function, args)`` received and send back ``("ok", result)``
+    or ``("error", traceback)``, until ``None``."""
+    worker = Worker(env_factory)
+    try:
+        while True:
+            message = connection.recv()
+            if message is None:
+                break
+            function, args = message
+            try:
+                reply = ("ok", function(worker, *args))
+            except BaseException:  # reported to the parent, which raises it
+                reply = ("error", traceback.format_exc())
+            connection.send(reply)
+    except (EOFError, KeyboardInterrupt):
+        pass  # the parent went away or was interrupted: stop quietly
+    finally:
+        worker.close()
+
+
+def _load(worker: Worker, model: dict) -> None:
+    worker.load(model)
+
+
+class WorkerPool:
+    """``n_workers`` processes that each own an env made by ``env_factory`` (picklable).
+
+    Use it as a context manager (or call :meth:`close`); the processes are daemons, so
+    they end with the parent in any case.
+    """
+
+    def __init__(self, n_workers: int, env_factory, start_method: str = "spawn"):
+        if isinstance(n_workers, bool) or int(n_workers) != n_workers or n_workers < 1:
+            raise ValueError(f"a worker pool needs a whole number >= 1 of workers, got {n_workers!r}")
+        context = multiprocessing.get_context(start_method)
+        self._connections, self._processes = [], []
+        for _ in range(int(n_workers)):
+            parent, child = context.Pipe()
+            process = context.Process(target=_serve, args=(child, env_factory), daemon=True)
+            process.start()
+            child.close()
+            self._connections.append(parent)
+            self._processes.append(process)
+        self._busy = [False] * len(self._connections)
+
+    def __len__(self) -> int:
+        return len(self._connections)
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def pids(self) -> list[int]:
+        return [process.pid for process in self._processes]
+
+    def send(self, index: int, function, *args) -> None:
+        """Start ``function(worker, *args)`` on worker ``index``; :meth:`receive` gets its result."""
+        if self._busy[index]:
+            raise RuntimeError(f"worker {index} is still running a task")
+        self._connections[index].send((function, args))
+        self._busy[index] = True
+
+    def receive(self, index: int):
+        """The result of the task running on worker ``index`` (waits for it)."""
+        try:
+            status, value = self._connections[index].recv()
+        except EOFError as error:
+            raise WorkerError(f"worker {index} (pid {self._processes[index].pid}) died") from error
+        self._busy[index] = False
+        if status == "error":
+            raise WorkerError(f"a task failed in worker {index}:\n{value}")
+        return value
+
+    def broadcast(self, function, *args) -> list:
+        """Run ``function(worker, *args)`` on every worker; the results in worker order."""
+        for index in range(len(self)):
+            self.send(index, function, *args)
+        try:
+            return [self.receive(index) for index in range(len(self))]
+        finally:
+            self.drain()
+
+    def drain(self) -> None:
+        """Wait for every task still running and drop its result (after a failure: the
+        pool can then be used again)."""
+        for index, busy in enumerate(self._busy):
+            if busy:
+                try:
+                    self.receive(index)
+                except WorkerError:
+                    pass
+
+    def load(self, agent) -> None:
+        """Send every worker a copy of ``agent`` (its ``to_dict()``)."""
+        self.broadcast(_load, agent.to_dict())
+
+    def imap(self, tasks):
+        """Run ``tasks`` (``(function, args)`` pairs, independent) on whichever worker is free;
+        yield their results in the order of ``tasks``."""
+        tasks = list(tasks)
+        results: dict[int, object] = {}
+        running: dict[int, int] = {}  # worker -> task
+        queued = deque(enumerate(tasks))
+        next_result = 0
+        try:
+            while next_result < len(tasks):
+                for index in range(len(self)):
+                    if queued and index not in running:
+                        number, (function, args) = queued.popleft()
+                        self.send(index, function, *args)
+                        running[index] = number
+                ready = wait([self._connections[index] for index in running])
+                for index in [i for i in list(running) if self._connections[i] in ready]:
+                    results[running.pop(index)] = self.receive(index)
+                while next_result in results:
+                    yield results.pop(next_result)
+                    next_result += 1
+        finally:
+            self.drain()  # an abandoned or failed map leaves no reply pending
+
+    def close(self) -> None:
+        """Stop the workers (each closes its env)."""
+        for connection, process in zip(self._connections, self._processes, strict=True):
+            if process.is_alive():
+                try:
+                    connection.send(None)
+                except OSError:
+                    pass
+        for connection, process in zip(self._connections, self._processes, strict=True):
+            process.join(timeout=10)
+            if process.is_alive():
+                process.terminate()
+                process.join()
+            connection.close()
+        self._connections, self._processes, self._busy = [], [], []
