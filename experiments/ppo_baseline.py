@@ -152,7 +152,7 @@ def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0):
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.utils import get_linear_fn
+    from stable_baselines3.common.utils import LinearSchedule
 
     torch.set_num_threads(1)
     envs = make_vec_env(lambda: camera_env(task, settings), n_envs=settings.n_envs, seed=seed)
@@ -162,7 +162,7 @@ def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0):
         n_steps=settings.n_steps,
         batch_size=settings.batch_size,
         n_epochs=settings.n_epochs,
-        learning_rate=get_linear_fn(settings.learning_rate, 0.0, 1.0),
+        learning_rate=LinearSchedule(settings.learning_rate, 0.0, 1.0),
         clip_range=settings.clip_range,
         ent_coef=settings.ent_coef,
         gamma=settings.gamma,
