@@ -21,6 +21,7 @@ COMMANDS = {
     "reproduce-paper": "reproduce_paper",
     "sweep-epuck": "sweep_epuck",
     "replay": "replay",
+    "draw-tree": "draw_tree",
     "make-textures": "make_textures",
 }
 """``saccade-<command>`` -> the module of :mod:`experiments` whose ``main()`` it runs."""

@@ -18,6 +18,7 @@ from typing import NoReturn
 
 from learner import AgentConfig
 from learner.jsonable import to_jsonable
+from recording.channels import IMAGE_FORMATS
 
 
 def refuse(message) -> NoReturn:
@@ -57,7 +58,8 @@ def add_dataclass_arguments(
     for field in dataclasses.fields(cls):
         default = defaults.get(field.name, field.default)
         flag = "--" + field.name.replace("_", "-")
-        help_text = f"{docs.get(field.name, '')} (default: {default})"
+        # argparse formats help with %: a docstring's own "95 %" must not break --help.
+        help_text = f"{docs.get(field.name, '')} (default: {default})".replace("%", "%%")
         if field.type in ("bool", bool):
             group.add_argument(
                 flag, default=default, action=argparse.BooleanOptionalAction, help=help_text
@@ -117,6 +119,19 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         default=10,
         help="record every Nth episode in full; metrics always (default: 10)",
     )
+    group.add_argument(
+        "--log-image-format",
+        choices=IMAGE_FORMATS,
+        default="jpeg",
+        help="how recorded camera images are stored; none keeps the recorded decisions "
+        "without their images (default: jpeg; bytes per decision: docs/foxglove.md)",
+    )
+    group.add_argument(
+        "--log-jpeg-quality",
+        type=int,
+        default=80,
+        help="JPEG quality 1-100 of the recorded images (default: 80)",
+    )
     group.add_argument("--no-log", action="store_true", help="write no MCAP log")
     group.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -157,10 +172,19 @@ def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=N
         path,
         config=config,
         log_every=args.log_every,
+        image_format=args.log_image_format,
+        jpeg_quality=args.log_jpeg_quality,
         arena=arena,
         action_names=action_names,
         allow_overwrite=not resume,
     )
+
+
+def log_bytes(args, run: RunFolder) -> int:
+    """The size of the run's MCAP log with the logs of its resumed parts; 0 with ``--no-log``."""
+    path = Path(args.log or run.file("log.mcap"))
+    parts = [path, *path.parent.glob(f"{path.stem}-resumed-*.mcap")]
+    return sum(part.stat().st_size for part in parts if part.is_file())
 
 
 def _exit_on_sigterm(signum, frame):

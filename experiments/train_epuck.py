@@ -7,7 +7,9 @@ evaluating the greedy policy from 20 validation starts after every policy phase,
 evaluates the kept model from 50 held-out start poses beside a random policy
 (docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
 (after every iteration), best.json (the best policy phase's model so far),
-model.json, summary.json, tree.png, scanpaths.png, learning_curve.png and log.mcap.
+model.json, summary.json, tree.png (the tree's top, folded), tree.html (the whole tree to
+explore in a browser), scanpaths.png, learning_curve.png and log.mcap; the summary
+prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 
     python scripts/train_epuck.py                          # defaults
     python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
@@ -26,7 +28,7 @@ import numpy as np
 
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
-from experiments.plots import draw_tree, plot_learning_curve
+from experiments.plots import draw_tree_pictures, plot_learning_curve
 from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
 from learner.pruning import prune
@@ -146,9 +148,11 @@ def main(argv=None) -> dict:
         "kept_phase": kept_phase,
         "empty_word_fraction": training_empty_fraction,
         "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
+        "log_bytes": runkit.log_bytes(args, run),
+        "log_bytes_per_decision": runkit.log_bytes(args, run) / max(decisions, 1),
         "seed": agent.config.seed,
     }
-    draw_tree(agent, run.file("tree.png"))
+    draw_tree_pictures(agent, run.path)
     scanpath_picture(agent, env, run.file("scanpaths.png"))
     plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
     runkit.write_summary(args, run, summary)
@@ -157,6 +161,8 @@ def main(argv=None) -> dict:
         f"success={summary['success_rate']:.0%} (random {summary['random_success_rate']:.0%}) "
         f"training={training_seconds / 60:.1f} min"
     )
+    if summary["log_bytes"]:
+        print(f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)")
     print(f"run folder: {run.path}")
     return summary
 

@@ -28,7 +28,10 @@ from learner.foa import valid_centre_ranges
 from learner.jsonable import to_jsonable
 from learner.methods import agent_class
 
-RUN_FLAGS = frozenset({"out", "summary", "log", "log_every", "no_log", "quiet", "resume"})
+RUN_FLAGS = frozenset({
+    "out", "summary", "log", "log_every", "log_image_format", "log_jpeg_quality", "no_log", "quiet",
+    "resume",
+})
 """Flags about where a run writes and how it shows progress: a resume may change them."""
 
 
@@ -52,6 +55,14 @@ def check_output_paths(args) -> None:
             refuse(f"{flag} {path}: {parent} is a file, so nothing can be written under it")
         if not os.access(parent, os.W_OK | os.X_OK):
             refuse(f"{flag} {path}: {parent} is not writable; choose another place")
+
+
+def check_log_flags(args) -> None:
+    """``--log-every`` is at least 0 and ``--log-jpeg-quality`` in 1..100 (the recorder's bounds)."""
+    if args.log_every < 0:
+        refuse(f"--log-every must be >= 0 (0 records metrics only), got {args.log_every}")
+    if not 1 <= args.log_jpeg_quality <= 100:
+        refuse(f"--log-jpeg-quality must lie in 1..100, got {args.log_jpeg_quality}")
 
 
 def image_shape(env, config: AgentConfig) -> tuple:
@@ -85,6 +96,7 @@ class TrainingRun:
         if self.resumed and args.out is None:
             refuse("--resume needs --out, the run folder to continue")
         check_output_paths(args)
+        check_log_flags(args)
         try:
             if self.resumed:
                 self.task, self.config = self._saved_settings(parser, task_class)
@@ -238,9 +250,9 @@ def run_training_command(
 ) -> dict:
     """The whole of a training command on a task with ``evaluate(agent, env) -> dict``,
     ``leaf_labels(agent, env) -> {leaf: text}`` and ``action_names(task)``: check, learn
-    (checkpointed, resumable), then write the model, the tree picture, the learning curve
-    and the summary."""
-    from experiments.plots import draw_tree, plot_learning_curve
+    (checkpointed, resumable), then write the model, the tree picture and page, the
+    learning curve and the summary."""
+    from experiments.plots import draw_tree_pictures, plot_learning_curve
 
     training = TrainingRun(parser, task_class, script, argv)
     training.make_recorder(action_names=action_names(training.task))
@@ -256,6 +268,6 @@ def run_training_command(
         "image_source": training.task.image_source,
     }
     agent.save(run.file("model.json"))
-    draw_tree(agent, run.file("tree.png"), leaf_labels(agent, env))
+    draw_tree_pictures(agent, run.path, leaf_labels(agent, env))
     plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
     return training.finish(summary, keys)

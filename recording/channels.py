@@ -32,10 +32,13 @@ WORLD_FRAME = "world"
 ROBOT_FRAME = "epuck"
 CAMERA_FRAME = "camera"
 
+#: Encodings of ``/camera/image`` (``"none"``: the recorded decisions without their images).
+IMAGE_FORMATS = ("jpeg", "png", "none")
+
 #: Name of the MCAP metadata record holding the run's configuration.
 CONFIG_METADATA = "config"
 #: Name of the MCAP metadata record describing the recording itself
-#: (log_every, n_codewords, action_names).
+#: (log_every, image_format, n_codewords, action_names).
 RECORDING_METADATA = "recording"
 
 #: Foxglove image annotations put the origin at the top-left *corner* of the

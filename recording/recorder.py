@@ -85,6 +85,7 @@ from recording.channels import (
     EMPTY_LABEL,
     EPISODE_TOPIC,
     FOA_TOPIC,
+    IMAGE_FORMATS,
     IMAGE_TOPIC,
     IR_TOPIC,
     JSON_SCHEMAS,
@@ -151,6 +152,11 @@ class McapRecorder(Callback):
         without either, words are shown as their numbers only.
     jpeg_quality : int, default 80
         JPEG quality (1-100) of ``/camera/image``.
+    image_format : {"jpeg", "png", "none"}, default "jpeg"
+        How ``/camera/image`` is encoded: JPEG at ``jpeg_quality``, lossless PNG
+        (several times larger), or not at all (``"none"``: the recorded decisions keep
+        their FOAs, pose, IR and numbers, without the camera image). Bytes per decision
+        for each choice: docs/foxglove.md, 'How large a log gets'.
     allow_overwrite : bool, default False
         Replace an existing file at ``path``.
 
@@ -179,6 +185,7 @@ class McapRecorder(Callback):
         *,
         n_codewords: int | None = None,
         jpeg_quality: int = 80,
+        image_format: str = "jpeg",
         allow_overwrite: bool = False,
     ) -> None:
         if (
@@ -191,6 +198,8 @@ class McapRecorder(Callback):
             )
         if not isinstance(jpeg_quality, int | np.integer) or not 1 <= jpeg_quality <= 100:
             raise ValueError(f"jpeg_quality must be an int in 1..100, got {jpeg_quality!r}")
+        if image_format not in IMAGE_FORMATS:
+            raise ValueError(f"image_format must be one of {IMAGE_FORMATS}, got {image_format!r}")
         config = _config_dict(config)
         if n_codewords is None and config.get("n_codewords") is not None:
             n_codewords = config["n_codewords"]
@@ -206,7 +215,10 @@ class McapRecorder(Callback):
         self.n_codewords = None if n_codewords is None else int(n_codewords)
         self.action_names = None if action_names is None else tuple(str(a) for a in action_names)
         self.arena = [_validated_arena_entity(entity, i) for i, entity in enumerate(arena or [])]
-        self._encode_params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+        self.image_format = image_format
+        self._encode_params = (
+            [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if image_format == "jpeg" else []
+        )
         self._scene_episode: int | None = None
         self._closed = False
         self._last_flush = time.monotonic()
@@ -246,6 +258,7 @@ class McapRecorder(Callback):
                 RECORDING_METADATA,
                 {
                     "log_every": str(self.log_every),
+                    "image_format": self.image_format,
                     "n_codewords": json.dumps(self.n_codewords),
                     "action_names": json.dumps(self.action_names),
                 },
@@ -317,7 +330,7 @@ class McapRecorder(Callback):
             raise RuntimeError(f"recording images to {str(self.path)!r} failed: {error}") from error
 
     def _encode_images(self) -> None:
-        """The encoder thread: JPEG-encode and log queued images until a None arrives."""
+        """The encoder thread: encode and log queued images until a None arrives."""
         while True:
             item = self._pending.get()
             try:
@@ -329,8 +342,8 @@ class McapRecorder(Callback):
                         CompressedImage(
                             timestamp=stamp,
                             frame_id=CAMERA_FRAME,
-                            data=self._jpeg(image),
-                            format="jpeg",
+                            data=self._encode(image),
+                            format=self.image_format,
                         ),
                         log_time=time_ns,
                     )
@@ -357,7 +370,8 @@ class McapRecorder(Callback):
             self._scene_episode = event.episode
             self._log_scene(time_ns, stamp, with_robot=pose is not None)
 
-        self._pending.put((time_ns, stamp, _checked_image(event.image)))
+        if self.image_format != "none":
+            self._pending.put((time_ns, stamp, _checked_image(event.image)))
         self._foa.log(self._annotations(event, stamp), log_time=time_ns)
         if pose is not None:
             self._tf.log(_robot_transform(pose, stamp), log_time=time_ns)
@@ -452,12 +466,14 @@ class McapRecorder(Callback):
         data = json.dumps(message, allow_nan=False, separators=(",", ":"))
         self._json[topic].log(data.encode("utf-8"), log_time=time_ns)
 
-    def _jpeg(self, image: np.ndarray) -> bytes:
+    def _encode(self, image: np.ndarray) -> bytes:
         if image.ndim == 3:
             image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)  # cv2 encodes BGR
-        ok, buffer = cv2.imencode(".jpg", image, self._encode_params)
+        ok, buffer = cv2.imencode(f".{self.image_format}", image, self._encode_params)
         if not ok:
-            raise RuntimeError(f"OpenCV could not JPEG-encode an image of shape {image.shape}")
+            raise RuntimeError(
+                f"OpenCV could not {self.image_format}-encode an image of shape {image.shape}"
+            )
         return buffer.tobytes()
 
     def _word_label(self, word: int) -> str:

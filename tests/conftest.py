@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
+import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -31,3 +34,14 @@ def textured_images():
 def cache_dir(tmp_path, monkeypatch):
     monkeypatch.setenv("SACCADE_TREE_CACHE", str(tmp_path / "cache"))
     return tmp_path / "cache"
+
+
+@pytest.fixture
+def pymcap_cli() -> str:
+    """The ``pymcap-cli`` of the test extra: beside this Python first (a venv's ``bin/``, also
+    when the venv is not activated, so not on PATH), then on PATH."""
+    beside = Path(sys.executable).parent / "pymcap-cli"
+    cli = str(beside) if beside.is_file() else shutil.which("pymcap-cli")
+    if cli is None:
+        pytest.fail("pymcap-cli is not installed: pip install -e '.[test]'")
+    return cli

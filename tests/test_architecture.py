@@ -42,11 +42,13 @@ def runtime_nodes(tree: ast.AST):
             stack.extend(child.orelse if checking else [child])
 
 
-def imported_names(path: Path, name: str) -> set[str]:
-    """Every module ``path`` imports at run time, at any depth (function-level imports count)."""
+def imported_names(path: Path, name: str, type_only: bool = False) -> set[str]:
+    """Every module ``path`` imports at run time, at any depth (function-level imports count);
+    with ``type_only`` also those imported only for type checking."""
     found = set()
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    for node in runtime_nodes(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree) if type_only else runtime_nodes(tree):
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -59,10 +61,12 @@ def imported_names(path: Path, name: str) -> set[str]:
     return found
 
 
-def import_graph() -> dict[str, set[str]]:
+def import_graph(type_only: bool = False) -> dict[str, set[str]]:
     modules = project_modules()
     return {
-        name: {other for other in imported_names(path, name) if other in modules and other != name}
+        name: {
+            other for other in imported_names(path, name, type_only) if other in modules and other != name
+        }
         for name, path in modules.items()
     }
 
@@ -110,7 +114,9 @@ def test_the_checks_see_a_cycle_and_an_edge():
 
 
 def test_no_import_cycle_among_the_project_modules():
-    assert cycles(import_graph()) == []
+    """Not even through imports made only for type checking: a type both modules need
+    belongs where both can import it."""
+    assert cycles(import_graph(type_only=True)) == []
 
 
 @pytest.mark.parametrize("package", PACKAGES)

@@ -12,7 +12,6 @@ import dataclasses
 import json
 import math
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -375,10 +374,10 @@ def test_log_every_records_decisions_of_every_nth_episode_only(tmp_path, log_eve
     assert len(log[PHASE_TOPIC]) == 2 and len(log[TREE_TOPIC]) == 1
 
 
-def test_doctor_passes_on_a_closed_file(recorded):
+def test_doctor_passes_on_a_closed_file(recorded, pymcap_cli):
     path = recorded[0]
     result = subprocess.run(
-        [_pymcap_cli(), "doctor", str(path)], capture_output=True, text=True, timeout=60
+        [pymcap_cli, "doctor", str(path)], capture_output=True, text=True, timeout=60
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
@@ -425,7 +424,7 @@ time.sleep(60)
 
 
 @pytest.mark.slow
-def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path):
+def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path, pymcap_cli):
     path = tmp_path / "killed.mcap"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "tests")}  # the child imports TinyRun from here
     child = subprocess.Popen(
@@ -458,15 +457,14 @@ def test_a_recording_killed_with_sigkill_keeps_every_flushed_episode(tmp_path):
 
     # pymcap-cli rewrites it as a complete file (exit 3: input was truncated).
     recovered = tmp_path / "recovered.mcap"
-    cli = _pymcap_cli()
     result = subprocess.run(
-        [cli, "recover", str(path), "-o", str(recovered)],
+        [pymcap_cli, "recover", str(path), "-o", str(recovered)],
         capture_output=True,
         text=True,
         timeout=60,
     )
     assert result.returncode == 3, result.stdout + result.stderr
-    assert subprocess.run([cli, "doctor", str(recovered)], capture_output=True).returncode == 0
+    assert subprocess.run([pymcap_cli, "doctor", str(recovered)], capture_output=True).returncode == 0
     fixed = read_run(recovered)
     assert fixed.complete and fixed.messages(EPISODE_TOPIC) == episodes
 
@@ -652,14 +650,7 @@ def test_the_real_agent_records_a_run_that_matches_its_saved_tree(tmp_path):
         assert (step.message["cell"] == env.unwrapped.goal) == step.message["terminated"]
 
 
-def _pymcap_cli() -> str:
-    cli = shutil.which("pymcap-cli") or str(Path(sys.executable).parent / "pymcap-cli")
-    if not Path(cli).exists():
-        pytest.fail("pymcap-cli is not installed: pip install -e '.[test]'")
-    return cli
-
-
-def test_a_fresh_log_has_few_chunks_and_every_chunk_shrinks(tmp_path):
+def test_a_fresh_log_has_few_chunks_and_every_chunk_shrinks(tmp_path, pymcap_cli):
     """Chunks end only at flushes (episode ends, phase ends, close) and each is compressed smaller.
 
     An episode whose decisions are not recorded (``log_every`` > 1) leaves a chunk of
@@ -682,7 +673,7 @@ def test_a_fresh_log_has_few_chunks_and_every_chunk_shrinks(tmp_path):
         assert chunk.compressed_size < chunk.uncompressed_size, chunk
 
     result = subprocess.run(
-        [_pymcap_cli(), "doctor", "--format", "jsonl", str(path)],
+        [pymcap_cli, "doctor", "--format", "jsonl", str(path)],
         capture_output=True,
         text=True,
         timeout=60,

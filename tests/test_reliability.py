@@ -41,6 +41,8 @@ BAD_INPUT = [
     (train_gridworld, ["--out", "afile/run"], "afile is a file"),
     (train_gridworld, ["--out", "run", "--log", "empty"], "--log empty is a folder"),
     (train_gridworld, ["--resume"], "--resume needs --out"),
+    (train_gridworld, ["--log-every", "-1"], "--log-every must be >= 0"),
+    (train_epuck, ["--log-jpeg-quality", "0"], "--log-jpeg-quality must lie in 1..100"),
     (train_gridworld, ["--resume", "--out", "nothing"], "nothing to resume"),
     (train_epuck, ["--turn-angle-deg", "-30"], "turn_angle_deg must lie in"),
     (train_epuck, ["--eval-starts", "0"], "eval_starts must be a whole number >= 1"),
@@ -70,6 +72,13 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(workdir, capsys, modul
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
     assert files_under(workdir) == before
+
+
+@pytest.mark.parametrize("module", [train_gridworld, train_coil, train_epuck])
+def test_help_lists_the_flags(module, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        module.main(["--help"])
+    assert stopped.value.code == 0 and "--log-jpeg-quality" in capsys.readouterr().out
 
 
 def tiny_gridworld(out, *extra):

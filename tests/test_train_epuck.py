@@ -1,7 +1,6 @@
 """The main job, CI-sized: run folder, MCAP log that pymcap-cli accepts, and --resume after SIGKILL."""
 
 import json
-import shutil
 import signal
 import subprocess
 import sys
@@ -9,7 +8,9 @@ import time
 from pathlib import Path
 
 import pytest
+from PIL import Image
 
+from experiments.plots import MAX_PIXELS
 from learner import SaccadeTreeAgent
 from recording import read_run
 from sim.arena import ARENA_SIZE
@@ -35,19 +36,27 @@ def run_script(*arguments, timeout=240):
 @pytest.fixture(scope="module")
 def whole_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("epuck") / "run"
-    run_script("--out", str(out), "--log-every", "1")
+    done = run_script("--out", str(out), "--log-every", "1")
+    (out.parent / "stdout.txt").write_text(done.stdout)
     return out
 
 
 @pytest.mark.slow
 def test_run_folder_holds_everything(whole_run):
     for name in ("config.json", "checkpoint.json", "model.json", "summary.json", "tree.png",
-                 "scanpaths.png", "learning_curve.png", "log.mcap"):
+                 "tree.html", "scanpaths.png", "learning_curve.png", "log.mcap"):
         assert (whole_run / name).is_file(), name
     summary = json.loads((whole_run / "summary.json").read_text())
     for key in ("success_rate", "collision_rate", "random_success_rate", "n_states", "avg_depth",
                 "training_seconds", "kept_phase", "empty_word_fraction"):
         assert key in summary
+    with Image.open(whole_run / "tree.png") as picture:
+        assert max(picture.size) <= MAX_PIXELS
+    # The log's size, stored and printed.
+    assert summary["log_bytes"] == (whole_run / "log.mcap").stat().st_size > 0
+    assert summary["log_bytes_per_decision"] == pytest.approx(summary["log_bytes"] / summary["decisions"])
+    printed = (whole_run.parent / "stdout.txt").read_text()
+    assert f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)" in printed
     agent = SaccadeTreeAgent.load(whole_run / "model.json")
     policy = [r for r in agent.curve_ if r["kind"] == "policy"]
     assert policy and all(0.0 <= r["greedy_success"] <= 1.0 for r in policy)
@@ -71,11 +80,9 @@ def test_eval_script_rolls_out_on_the_training_task(whole_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run):
+def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run, pymcap_cli):
     log = whole_run / "log.mcap"
-    doctor = shutil.which("pymcap-cli")
-    assert doctor, "pymcap-cli is in the test extra"
-    assert subprocess.run([doctor, "doctor", str(log)], capture_output=True).returncode == 0
+    assert subprocess.run([pymcap_cli, "doctor", str(log)], capture_output=True).returncode == 0
     run = read_run(log)
     steps, poses = run.messages("/agent/step"), run.messages("/tf")
     assert steps and len(poses) == len(steps)

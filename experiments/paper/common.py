@@ -1,17 +1,14 @@
-"""What several figures share: a mode's settings (:class:`Profile`) and the training helpers."""
+"""What several figures share: a mode's settings (:class:`Profile`), one run of a figure
+(:class:`Job`) and the training helpers."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING
 
 from experiments import train_coil, train_gridworld
 from experiments.training import learn_task
 from learner import AgentConfig
-
-if TYPE_CHECKING:  # the runner imports this module
-    from experiments.paper.runner import Job
 
 
 @dataclass(frozen=True)
@@ -51,6 +48,17 @@ PROFILES = {
     ),
 }
 """The shared part of each mode; the runner adds the figures' own settings."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run: an experiment's variant at one seed."""
+
+    experiment: str
+    variant: str
+    seed: int
+    profile: Profile
+    out: str
 
 
 def agent_config(job: Job, **settings) -> AgentConfig:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 
 from experiments import train_gridworld
-from experiments.paper.common import gridworld_config, gridworld_run
+from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, bars, mean_std, save
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 
 VARIANTS = ("1", "2", "3", "4")
 """The sharing conditions."""

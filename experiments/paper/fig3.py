@@ -5,9 +5,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 
 from experiments import train_gridworld
-from experiments.paper.common import gridworld_config, gridworld_run
+from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, bars, mean_std, save
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 from sim.gridworld import VisualGridworldEnv
 
 OBSTACLES = (13, 14, 15, 24, 36, 37, 38, 42, 52, 55, 56, 63, 68, 69, 72, 77, 84, 85, 88, 91, 96)

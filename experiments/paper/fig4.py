@@ -6,9 +6,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from experiments import train_gridworld
-from experiments.paper.common import gridworld_config, gridworld_run
+from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, save
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 from learner.tabular import TabularQAgent
 
 

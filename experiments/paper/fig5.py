@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from experiments import train_gridworld
-from experiments.paper.common import gridworld_config, gridworld_run
+from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, mean_std
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 from experiments.plots import draw_tree
 from learner import AgentConfig
 

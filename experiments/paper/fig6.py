@@ -9,9 +9,9 @@ import numpy as np
 
 from experiments import train_gridworld
 from experiments.paper import fig5
-from experiments.paper.common import gridworld_run
+from experiments.paper.common import Job, gridworld_run
 from experiments.paper.report import Report
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 from experiments.plots import draw_tree
 from learner.evaluation import policy_optimality
 from sim.objects import N_OBJECTS, object_image

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from experiments import train_gridworld
-from experiments.paper.common import gridworld_config, gridworld_run
+from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, mean_std
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 
 VARIANTS = ("f1", "f2", "rlvc", "rlvc-own", "anchored")
 RLVC_OWN_CODEWORDS = 50

@@ -6,9 +6,9 @@ section V's proposed cure (learner/anchor.py; docs/algorithm.md, 'Anchored sacca
 from __future__ import annotations
 
 from experiments import train_coil
-from experiments.paper.common import agent_config, recognition_run
+from experiments.paper.common import Job, agent_config, recognition_run
 from experiments.paper.report import Report, mean_std
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 
 VARIANTS = ("f1", "f2", "anchored")
 LABELS = ("f1", "f2", "f2, anchored")

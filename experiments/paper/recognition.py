@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from experiments import train_coil
-from experiments.paper.common import agent_config, recognition_run
+from experiments.paper.common import Job, agent_config, recognition_run
 from experiments.paper.report import Report
-from experiments.paper.runner import Figure, Job
+from experiments.paper.runner import Figure
 
 KEYS = ("accuracy", "n_states", "n_nodes", "avg_depth", "phases", "wall_seconds")
 PAPER = {"accuracy": "1 (all 100 classified)"}

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import experiments.paper
 from experiments.cluster import cpus, import_ray, ray_session
-from experiments.paper.common import PROFILES, Profile
+from experiments.paper.common import PROFILES, Job, Profile
 from experiments.paper.report import Report
 from experiments.runkit import refuse
 from experiments.training import check_output_paths
@@ -65,17 +65,6 @@ class Figure:
     settings: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
     """The figure's own settings per mode (``full``, ``quick``); ``job.profile.settings`` has
     them, under names no other figure uses (``fig3_episodes``)."""
-
-
-@dataclass(frozen=True)
-class Job:
-    """One run: an experiment's variant at one seed."""
-
-    experiment: str
-    variant: str
-    seed: int
-    profile: Profile
-    out: str
 
 
 def _natural(name: str) -> list:

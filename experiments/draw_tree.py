@@ -1,0 +1,65 @@
+"""Redraw a saved model's tree: ``tree.png`` and ``tree.html`` with other cut-offs.
+
+A training run draws both with the defaults (experiments/plots.py): at most
+``--max-boxes`` boxes in the picture's bottom row, the most visited nodes opened first
+and every other subtree folded into one box (its test, leaves, visits and best
+action). This command draws them again from the run's ``model.json`` (or any
+``checkpoint.json`` / ``best.json``), e.g. wider, or cut at a depth.
+
+Examples
+--------
+    python scripts/draw_tree.py runs/e1/model.json                       # into runs/e1/
+    python scripts/draw_tree.py runs/e1/model.json --max-boxes 20 --depth 3 --out /tmp/tree
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from experiments.plots import MAX_BOXES, draw_tree_pictures
+from experiments.runkit import refuse
+from learner import SaccadeTreeAgent
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description="Redraw a saved model's tree.png (folded) and tree.html (the whole tree).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("Examples")[1],
+    )
+    parser.add_argument("model", type=Path, metavar="MODEL.json", help="a saved model (model.json)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for tree.png and tree.html, made if missing (default: the model's)",
+    )
+    parser.add_argument(
+        "--max-boxes",
+        type=int,
+        default=MAX_BOXES,
+        help=f"leaves and folded subtrees in the picture's bottom row at most (default: {MAX_BOXES})",
+    )
+    parser.add_argument(
+        "--depth", type=int, default=None, help="fold every subtree below this depth (default: none)"
+    )
+    args = parser.parse_args(argv)
+    if args.max_boxes < 1:
+        refuse(f"--max-boxes must be >= 1, got {args.max_boxes}")
+    if args.depth is not None and args.depth < 0:
+        refuse(f"--depth must be >= 0, got {args.depth}")
+    out = args.out or args.model.parent
+    if out.exists() and not out.is_dir():
+        refuse(f"--out {out} is a file; give a folder")
+    try:
+        agent = SaccadeTreeAgent.load(args.model)
+        out.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as error:
+        refuse(error)
+    if not os.access(out, os.W_OK):
+        refuse(f"--out {out} is not writable; choose another folder")
+    png, page = draw_tree_pictures(agent, out, max_boxes=args.max_boxes, max_depth=args.depth)
+    print(f"{png}\n{page} ({len(agent.tree_.nodes)} nodes, {agent.tree_.n_leaves} leaves)")
+    return 0
