@@ -38,6 +38,8 @@ from experiments.train_gridworld import GridworldTask
 TARGET_GRIDWORLD_SECONDS = 30.0
 TARGET_RECOGNITION_SECONDS = 120.0
 TARGET_EPUCK_DECISIONS_PER_SECOND = 150.0
+#: Two workers against one in the same run (docs/performance.md, 'Workers').
+TARGET_EPUCK_TWO_WORKER_SPEEDUP = 1.5
 
 
 def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
@@ -63,11 +65,11 @@ def epuck_rates(steps: int, rounds: int) -> dict:
     return measure(steps, rounds, seed=0)
 
 
-def timed_learning(agent, env) -> dict:
+def timed_learning(agent, env, pool=None) -> dict:
     """``agent.learn(env)`` with a :class:`PhaseProbe`: wall time and decisions per second."""
     probe = PhaseProbe()
     started = time.perf_counter()
-    agent.learn(env, callbacks=[probe])
+    agent.learn(env, callbacks=[probe], pool=pool)
     wall = time.perf_counter() - started
     steps = [record["steps"] for record in agent.curve_]
     phases = probe.phases
@@ -81,6 +83,29 @@ def timed_learning(agent, env) -> dict:
         "summary": agent.summary(),
         "perception": agent.perception_cost(),
     }
+
+
+def epuck_learning_by_workers(settings: dict) -> dict:
+    """The same short e-puck ``learn()`` with 1 and with 2 workers, one after the other in
+    this run; the 2-worker wall time includes starting the workers and their envs."""
+    from learner import SaccadeTreeAgent
+    from learner.pool import WorkerPool
+
+    results = {}
+    for workers in (1, 2):
+        env = EpuckTask().make_env()
+        started = time.perf_counter()
+        try:
+            if workers == 1:
+                results[1] = timed_learning(SaccadeTreeAgent(**settings), env)
+            else:
+                with WorkerPool(workers, EpuckTask().make_env) as pool:
+                    results[workers] = timed_learning(SaccadeTreeAgent(**settings, workers=workers), env, pool)
+        finally:
+            env.close()
+        results[workers]["wall_seconds"] = time.perf_counter() - started
+        results[workers]["decisions_per_second"] = results[workers]["decisions"] / results[workers]["wall_seconds"]
+    return results
 
 
 def recognition_agent(**settings):
@@ -182,22 +207,26 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
     if epuck_available:
         settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 10,
                     "max_iterations": 1 if quick else 2}
-        env = EpuckTask().make_env()
         try:
-            learned = timed_learning(SaccadeTreeAgent(**settings), env)
+            by_workers = epuck_learning_by_workers(settings)
         except Exception as error:
             rows.append(skipped("learning", "e-puck learn()", error))
             return {"data": data, "rows": rows, "checks": checks}
-        finally:
-            env.close()
-        data["epuck_learning"] = {**learned, "settings": settings}
-        rate = learned["decisions_per_second_after_first_phase"]
-        rows.append(row("learning", "e-puck learn() (train_epuck settings, short)", learned["wall_seconds"], "s",
-                        f"{learned['decisions']} decisions, {learned['decisions_per_second']:.0f}/s overall, "
-                        f"{rate:.0f}/s after phase 1"))
-        checks.append(check("e-puck decisions/s in learn() after the first phase", rate,
+        data["epuck_learning"] = {**by_workers[1], "settings": settings}
+        data["epuck_learning_by_workers"] = by_workers
+        for workers, learned in by_workers.items():
+            rate = learned["decisions_per_second_after_first_phase"]
+            rows.append(row("learning", f"e-puck learn() (train_epuck settings, short), {workers} worker(s)",
+                            learned["wall_seconds"], "s",
+                            f"{learned['decisions']} decisions, {learned['decisions_per_second']:.0f}/s overall, "
+                            f"{rate:.0f}/s after phase 1"))
+        rate = by_workers[1]["decisions_per_second_after_first_phase"]
+        checks.append(check("e-puck decisions/s in learn() after the first phase, 1 worker", rate,
                             f">= {TARGET_EPUCK_DECISIONS_PER_SECOND:.0f}",
                             rate >= TARGET_EPUCK_DECISIONS_PER_SECOND))
+        speedup = by_workers[2]["decisions_per_second"] / by_workers[1]["decisions_per_second"]
+        checks.append(check("e-puck learn() decisions/s, 2 workers / 1 worker (same run)", speedup,
+                            f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP))
     return {"data": data, "rows": rows, "checks": checks}
 
 

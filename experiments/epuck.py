@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.runkit import refuse
-from learner.evaluation import greedy_rollout
+from learner.parallel import greedy_rollouts
 from sim.arena import WALL_STYLES
 from sim.epuck import TURN_LEFT, TURN_RIGHT
 
@@ -54,8 +54,9 @@ class EpuckTask:
     """Travel of a forward macro-step, metres."""
     step_reward: float = -0.01
     """Reward of a step that hits nothing: the cost of time (0 or negative)."""
-    eval_starts: int = 50
-    """Held-out start poses for the final greedy evaluation."""
+    eval_starts: int = 200
+    """Held-out start poses for the final greedy evaluation (200: a success rate's 95 % interval
+    is then at most about +-7 points wide)."""
     eval_seed: int = 1000
     """Seed of the first held-out start pose (training never uses these seeds)."""
     phase_eval_starts: int = 20
@@ -82,6 +83,13 @@ class EpuckTask:
             raise ValueError(f"step_reward must lie in [-1, 0], got {self.step_reward!r}")
         if self.walls not in WALL_STYLES:
             raise ValueError(f"walls must be one of {WALL_STYLES}, got {self.walls!r}")
+        held_out = range(self.eval_seed, self.eval_seed + self.eval_starts)
+        validation = range(self.phase_eval_seed, self.phase_eval_seed + self.phase_eval_starts)
+        if validation and held_out and max(held_out[0], validation[0]) <= min(held_out[-1], validation[-1]):
+            raise ValueError(
+                f"the validation starts (seeds {validation[0]}..{validation[-1]}) overlap the held-out "
+                f"starts ({held_out[0]}..{held_out[-1]}); move phase_eval_seed or eval_seed"
+            )
 
     def make_env(self):
         """The servoing env with this task's turn, forward step, cost of time, step limit and walls.
@@ -104,13 +112,21 @@ class EpuckTask:
 
 
 class RandomPolicy:
-    """Uniformly random actions: the baseline beside the learned policy."""
+    """Uniformly random actions: the baseline beside the learned policy. Episode ``i`` draws
+    from a generator seeded ``(seed, i)``, so that a start's actions do not depend on the
+    starts before it (rollouts may run on worker processes: ``at_episode``)."""
 
-    def __init__(self, n_actions: int, seed: int):
-        self.n_actions, self.rng = n_actions, np.random.default_rng(seed)
+    def __init__(self, n_actions: int, seed: int, episode: int = 0):
+        self.n_actions, self.seed, self.episode = n_actions, seed, episode
+        self.rng = None
+
+    def at_episode(self, episode: int) -> RandomPolicy:
+        """This policy as it will be ``episode`` episodes from now."""
+        return RandomPolicy(self.n_actions, self.seed, self.episode + episode)
 
     def begin_episode(self):
-        pass
+        self.rng = np.random.default_rng([self.seed, self.episode])
+        self.episode += 1
 
     def act(self, observation) -> int:
         return int(self.rng.integers(self.n_actions))
@@ -144,13 +160,26 @@ def ends_in_turn_cycle(actions, length: int = 8) -> bool:
     )
 
 
-def rates(policy, env, starts: int, seed: int) -> dict:
-    """Greedy rollouts of ``policy`` from ``starts`` poses seeded ``seed, seed+1, ...``."""
-    rollouts = [greedy_rollout(policy, env, seed=seed + i, max_steps=10_000) for i in range(starts)]
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for ``z = 1.96``)."""
+    if n == 0:
+        return 0.0, 1.0
+    rate = successes / n
+    centre = (rate + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(rate * (1 - rate) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def rates(policy, env, starts: int, seed: int, pool=None) -> dict:
+    """Greedy rollouts of ``policy`` from ``starts`` poses seeded ``seed, seed+1, ...`` (on the
+    workers of ``pool`` if given: the same figures), with the success rate's 95 % interval."""
+    rollouts = greedy_rollouts(policy, env, range(seed, seed + starts), 10_000, pool)
+    successes = sum(r.success for r in rollouts)
     steps = [r.steps for r in rollouts if r.success]
     timeouts = [r for r in rollouts if not (r.success or r.collision)]
     return {
-        "success_rate": sum(r.success for r in rollouts) / starts,
+        "success_rate": successes / starts,
+        "success_interval_95": wilson_interval(successes, starts),
         "collision_rate": sum(r.collision for r in rollouts) / starts,
         "timeout_rate": len(timeouts) / starts,
         "turn_cycle_rate": sum(ends_in_turn_cycle(r.actions) for r in timeouts) / starts,
@@ -159,10 +188,10 @@ def rates(policy, env, starts: int, seed: int) -> dict:
     }
 
 
-def evaluate(agent, starts: int, seed: int, env=None) -> dict:
+def evaluate(agent, starts: int, seed: int, env=None, pool=None) -> dict:
     env = env or EpuckTask().make_env()
-    learned = rates(agent, env, starts, seed)
-    random = rates(RandomPolicy(env.action_space.n, seed), env, starts, seed)
+    learned = rates(agent, env, starts, seed, pool)
+    random = rates(RandomPolicy(env.action_space.n, seed), env, starts, seed, pool)
     return {**learned, "starts": starts, "seed": seed, "random": random}
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import time
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
 from experiments.plots import draw_tree_pictures, plot_learning_curve
 from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
+from learner.pool import usable_cores
 from learner.pruning import prune
 from sim.arena import arena_description
 from sim.epuck import ACTION_NAMES
@@ -78,23 +80,38 @@ def best_score(path: Path) -> float:
     return float(json.loads(path.read_text())["validation_success"])
 
 
-def keep_the_better(agent, best_file: Path, env, task: EpuckTask):
+def keep_the_better(agent, best_file: Path, env, task: EpuckTask, pool=None):
     """The final (pruned) model, or the best policy phase's model, pruned, if it did better
-    on the validation starts. Pruning never changes a greedy action (learner/pruning.py),
-    so the snapshot's validation score holds for it."""
-    final = rates(agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+    on the validation starts: ``(model, its phase, the final model's validation success)``.
+    Pruning never changes a greedy action (learner/pruning.py), so the snapshot's
+    validation score holds for it."""
+    final = rates(agent, env, task.phase_eval_starts, task.phase_eval_seed, pool)["success_rate"]
     data = json.loads(best_file.read_text())
     if data["validation_success"] <= final:
-        return agent, agent.curve_[-1]["phase"]
+        return agent, agent.curve_[-1]["phase"], final
     best, kept_phase = SaccadeTreeAgent.from_dict(data), data["kept_phase"]
     prune(best.tree_, best.q_table_, best.visits_)
     best.call_iteration_, best.curve_ = None, agent.curve_
-    return best, kept_phase
+    return best, kept_phase, final
+
+
+def interval(bounds) -> str:
+    return f"[{bounds[0]:.0%}, {bounds[1]:.0%}]"
+
+
+def peak_memory() -> dict:
+    """The largest resident memory of this process and of any of its finished children (the
+    workers), in bytes (docs/reliability.md, 'A long run')."""
+    return {
+        "peak_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+        "peak_worker_rss_bytes": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024,
+    }
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = runkit.training_parser(__doc__, EpuckTask, EPUCK_AGENT_DEFAULTS, "e-puck")
-    return parser
+    # The main job uses every core this process may run on (docs/performance.md, 'Workers').
+    defaults = {**EPUCK_AGENT_DEFAULTS, "workers": usable_cores()}
+    return runkit.training_parser(__doc__, EpuckTask, defaults, "e-puck")
 
 
 def main(argv=None) -> dict:
@@ -111,7 +128,9 @@ def main(argv=None) -> dict:
         best_file.unlink(missing_ok=True)
 
     def phase_success(learning_agent) -> float:
-        success = rates(learning_agent, env, task.phase_eval_starts, task.phase_eval_seed)["success_rate"]
+        success = rates(
+            learning_agent, env, task.phase_eval_starts, task.phase_eval_seed, training.pool
+        )["success_rate"]
         if task.keep_best and (not best_file.exists() or success >= best_score(best_file)):
             save_best(learning_agent, best_file, success)
         return success
@@ -120,10 +139,11 @@ def main(argv=None) -> dict:
         training.learn(not args.quiet, phase_success if task.phase_eval_starts else None)
         training_seconds = training.elapsed()
         training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
-        kept_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
+        final = agent
+        kept_phase = final_phase = agent.curve_[-1]["phase"] if agent.curve_ else None
+        final_validation = None
         if task.keep_best and task.phase_eval_starts and best_file.exists():
-            final = agent
-            agent, kept_phase = keep_the_better(agent, best_file, env, task)
+            agent, kept_phase, final_validation = keep_the_better(agent, best_file, env, task, training.pool)
             if recorder is not None and agent is not final:  # the log ends with the kept tree
                 recorder.on_tree_change(final.clock_ns_, agent.tree_.to_dict())
     finally:
@@ -131,11 +151,17 @@ def main(argv=None) -> dict:
             recorder.close()
     agent.save(run.file("model.json"))
     agent.save(checkpoint)
-    evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env)
+    try:  # the kept model and, where it is another, the final one, on the held-out starts
+        evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env, training.pool)
+        final_rates = (evaluation if final is agent
+                       else rates(final, env, task.eval_starts, task.eval_seed, training.pool))
+    finally:
+        training.close()
     decisions = sum(r["steps"] for r in agent.curve_)
     summary = {
         **agent.summary(),
         "success_rate": evaluation["success_rate"],
+        "success_interval_95": evaluation["success_interval_95"],
         "collision_rate": evaluation["collision_rate"],
         "mean_steps_to_goal": evaluation["mean_steps_to_goal"],
         "random_success_rate": evaluation["random"]["success_rate"],
@@ -146,6 +172,17 @@ def main(argv=None) -> dict:
         "wall_seconds": training_seconds,
         "decisions": decisions,
         "kept_phase": kept_phase,
+        "kept_validation_success": next(
+            (r["greedy_success"] for r in agent.curve_ if r["phase"] == kept_phase), None
+        ),
+        "final_model": {
+            "phase": final_phase,
+            "validation_success": final_validation,
+            "success_rate": final_rates["success_rate"],
+            "success_interval_95": final_rates["success_interval_95"],
+        },
+        "workers": agent.config.workers,
+        **peak_memory(),
         "empty_word_fraction": training_empty_fraction,
         "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
         "log_bytes": runkit.log_bytes(args, run),
@@ -158,8 +195,9 @@ def main(argv=None) -> dict:
     runkit.write_summary(args, run, summary)
     print(
         f"states={summary['n_states']} depth={summary['avg_depth']:.2f} phases={summary['phases']} "
-        f"success={summary['success_rate']:.0%} (random {summary['random_success_rate']:.0%}) "
-        f"training={training_seconds / 60:.1f} min"
+        f"success={summary['success_rate']:.0%} {interval(summary['success_interval_95'])} of "
+        f"{task.eval_starts} starts (final model {final_rates['success_rate']:.0%}, random "
+        f"{summary['random_success_rate']:.0%}) training={training_seconds / 60:.1f} min"
     )
     if summary["log_bytes"]:
         print(f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)")

@@ -19,6 +19,7 @@ import dataclasses
 import json
 import os
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 from experiments import runkit
@@ -27,6 +28,7 @@ from learner import AgentConfig
 from learner.foa import valid_centre_ranges
 from learner.jsonable import to_jsonable
 from learner.methods import agent_class
+from learner.pool import WorkerPool
 
 RUN_FLAGS = frozenset({
     "out", "summary", "log", "log_every", "log_image_format", "log_jpeg_quality", "no_log", "quiet",
@@ -117,6 +119,7 @@ class TrainingRun:
             refuse(f"cannot make the run folder: {error}")
         self.started = time.perf_counter()
         self.recorder = None
+        self.pool = None
         self.write_config()
 
     # -- settings -------------------------------------------------------------------
@@ -208,6 +211,19 @@ class TrainingRun:
                 f"written again in {folder}: continue with --resume"
             )
 
+    def worker_pool(self):
+        """The ``--workers`` processes (each with its own env of the task) when there are more
+        than one, started on first use and kept until :meth:`close`; else None."""
+        if self.pool is None and self.config.workers > 1:
+            self.pool = WorkerPool(self.config.workers, self.task.make_env)
+        return self.pool
+
+    def close(self) -> None:
+        """Stop the worker processes, if any."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+
     def learn(self, progress: bool, evaluate=None):
         """Table I on the env, checkpointed after every iteration, logged if asked. A resumed
         run whose learning had ended (it stopped while evaluating) only evaluates again."""
@@ -221,6 +237,7 @@ class TrainingRun:
             resume=self.resumed,
             on_iteration=self.save_checkpoint,
             evaluate=evaluate,
+            pool=self.worker_pool(),
         )
 
     def finish(self, summary: dict, keys) -> dict:
@@ -241,7 +258,8 @@ def learn_task(task, config: AgentConfig, callbacks=(), progress=False):
     env = task.make_env()
     agent = agent_class(getattr(task, "method", "saccade-tree"))(config)
     started = time.perf_counter()
-    agent.learn(env, callbacks=callbacks, progress=progress)
+    with WorkerPool(config.workers, task.make_env) if config.workers > 1 else nullcontext() as pool:
+        agent.learn(env, callbacks=callbacks, progress=progress, pool=pool)
     return agent, env, time.perf_counter() - started
 
 
@@ -259,6 +277,7 @@ def run_training_command(
     try:
         agent = training.learn(progress=not training.args.quiet)
     finally:
+        training.close()
         if training.recorder is not None:
             training.recorder.close()
     run, env = training.run, training.env

@@ -133,7 +133,8 @@ class WorkerPool:
         """The result of the task running on worker ``index`` (waits for it)."""
         try:
             status, value = self._connections[index].recv()
-        except EOFError as error:
+        except (EOFError, OSError) as error:
+            self._busy[index] = False
             raise WorkerError(f"worker {index} (pid {self._processes[index].pid}) died") from error
         self._busy[index] = False
         if status == "error":

@@ -116,8 +116,15 @@ JSON_SCHEMAS: dict[str, dict] = {
             "n_aliased": _INTEGER,
             "n_splits": _INTEGER,
             "greedy_success": _NULLABLE_NUMBER,
+            "rss_bytes": {**_INTEGER, "description": "resident memory of the learning process"},
+            "workers_rss_bytes": {
+                **_INTEGER, "description": "resident memory of its child processes (the workers)"
+            },
+            "log_bytes": {**_INTEGER, "description": "this log's size before the message"},
+            "decisions": {**_INTEGER, "description": "decisions of the episodes ended so far"},
         },
-        "The end of a phase with its measures (learner.events.PhaseEvent; docs/algorithm.md, 'Measures').",
+        "The end of a phase with its measures (learner.events.PhaseEvent; docs/algorithm.md, "
+        "'Measures'), the run's memory and the log's size (docs/reliability.md, 'A long run').",
     ),
     IR_TOPIC: _object_schema(
         "saccade_tree.InfraredProximity",

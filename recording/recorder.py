@@ -39,6 +39,7 @@ import atexit
 import dataclasses
 import json
 import math
+import os
 import queue
 import threading
 import time
@@ -115,6 +116,31 @@ _FOA_COLOR = Color(r=1.0, g=0.85, b=0.0, a=1.0)
 _SCANPATH_COLOR = Color(r=0.0, g=0.9, b=1.0, a=1.0)
 _TEXT_COLOR = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _TEXT_BACKGROUND = Color(r=0.0, g=0.0, b=0.0, a=0.6)
+
+
+def resident_bytes(pid: int) -> int:
+    """The resident memory (RSS) of process ``pid`` in bytes, from ``/proc`` (0 where unknown)."""
+    try:
+        with open(f"/proc/{pid}/statm") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+def child_pids(parent: int | None = None) -> list[int]:
+    """The processes whose parent is ``parent`` (this one): a run's worker processes."""
+    parent = os.getpid() if parent is None else parent
+    children = []
+    for entry in os.listdir("/proc") if os.path.isdir("/proc") else ():
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as stat:
+                    fields = stat.read().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[1]) == parent:
+                children.append(int(entry))
+    return children
 
 
 class McapRecorder(Callback):
@@ -220,6 +246,7 @@ class McapRecorder(Callback):
             [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if image_format == "jpeg" else []
         )
         self._scene_episode: int | None = None
+        self._decisions = 0  # decisions of the episodes ended so far
         self._closed = False
         self._last_flush = time.monotonic()
         # Images waiting for the encoder thread; bounded so that a slow encoder slows the learner
@@ -408,6 +435,7 @@ class McapRecorder(Callback):
         ``_METRICS_FLUSH_SECONDS``, instead of one tiny chunk each.
         """
         self._check_open()
+        self._decisions += int(event.steps)
         self._log_json(
             EPISODE_TOPIC,
             to_jsonable(
@@ -438,12 +466,18 @@ class McapRecorder(Callback):
         self._log_json(TREE_TOPIC, to_jsonable(tree), int(time_ns))
 
     def on_phase_end(self, event: PhaseEvent) -> None:
-        """Log the phase's measures (docs/algorithm.md, 'Measures'), then flush."""
+        """Log the phase's measures (docs/algorithm.md, 'Measures') with the run's memory and
+        this log's size so far (docs/reliability.md, 'A long run'), then flush."""
         self._check_open()
+        self.flush()  # so that log_bytes counts everything before this message
         self._log_json(
             PHASE_TOPIC,
             to_jsonable(
                 {
+                    "rss_bytes": resident_bytes(os.getpid()),
+                    "workers_rss_bytes": sum(resident_bytes(pid) for pid in child_pids()),
+                    "log_bytes": self.path.stat().st_size,
+                    "decisions": self._decisions,
                     "phase": event.phase,
                     "phase_kind": event.phase_kind,
                     "n_states": event.n_states,
