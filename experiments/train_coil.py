@@ -11,7 +11,7 @@ Examples::
     python scripts/train_coil.py --image-source scenes --n-objects 16 --radius 50 --max-episodes 500  # Fig. 7b
     python scripts/train_coil.py --method rlvc --n-objects 20
 
-The run folder holds config.json, model.json, summary.json, tree.png,
+The run folder holds config.json, model.json, summary.json, tree.png, tree.html,
 learning_curve.png and log.mcap. ``accuracy`` in the summary is the greedy
 answer's hit rate over every image of every class.
 """

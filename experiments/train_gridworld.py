@@ -8,7 +8,7 @@ Examples::
     python scripts/train_gridworld.py --shared-cells 2,5,12,15 --history-depth 1   # Fig. 5
     python scripts/train_gridworld.py --size 10 --obstacles 12,13,... --goal 100 --max-episodes 400
 
-The run folder holds config.json, model.json, summary.json, tree.png,
+The run folder holds config.json, model.json, summary.json, tree.png, tree.html,
 learning_curve.png and log.mcap.
 """
 
