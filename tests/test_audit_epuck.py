@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from experiments import audit_epuck
-from experiments.epuck import EpuckTask, training_task
+from experiments.epuck import EpuckTask, rates, training_task
 from learner import SaccadeTreeAgent
 from learner.evaluation import greedy_rollout
 from learner.jsonable import to_jsonable
@@ -130,6 +130,11 @@ def test_the_pose_never_reaches_the_learner(model):
     )
     assert (noisy.leaves, noisy.greedy, noisy.taken) == (true.leaves, true.greedy, true.taken)
     assert not np.allclose(noisy.poses, true.poses)
+    # the model's own figures are the evaluation's (eval_epuck.py) from the same starts
+    evaluated = rates(agent, task.make_env(), 2, 1000)
+    assert (true.success_rate, true.collision_rate) == (
+        evaluated["success_rate"], evaluated["collision_rate"]
+    )  # fmt: skip
 
 
 def test_purity_and_heading_spread():
