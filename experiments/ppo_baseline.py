@@ -25,7 +25,7 @@ and the greedy (``deterministic``) policy is evaluated from the held-out starts 
 Pixels read a decision: every camera pixel (76 800) goes into the downscaling, and the
 network sees ``width * height`` of them (3 072 by default, one new frame a decision;
 the stacked one was read before). A colour FOA of radius ``r`` reads the ``pi r^2``
-pixels of its disc (1 257 at r = 20), a few FOAs a decision.
+pixels of its disc (1 257 at r = 20, in a 41 x 41 square of 1 681), a few FOAs a decision.
 
 Needs the ``sb3`` extra (``pip install -e ".[sb3]"``): :func:`require_sb3` says so in
 one line otherwise. Hyperparameters are rl-zoo's PPO for Atari (docs/epuck.md,
