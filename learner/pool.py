@@ -107,7 +107,7 @@ class WorkerPool:
             child.close()
             self._connections.append(parent)
             self._processes.append(process)
-        self._busy = [False] * len(self._connections)
+        self._pending = [0] * len(self._connections)  # tasks sent to each worker, not yet received
 
     def __len__(self) -> int:
         return len(self._connections)
@@ -123,20 +123,19 @@ class WorkerPool:
         return [process.pid for process in self._processes]
 
     def send(self, index: int, function, *args) -> None:
-        """Start ``function(worker, *args)`` on worker ``index``; :meth:`receive` gets its result."""
-        if self._busy[index]:
-            raise RuntimeError(f"worker {index} is still running a task")
+        """Queue ``function(worker, *args)`` on worker ``index``; :meth:`receive` gets the results
+        of a worker's tasks in the order they were sent."""
         self._connections[index].send((function, args))
-        self._busy[index] = True
+        self._pending[index] += 1
 
     def receive(self, index: int):
         """The result of the task running on worker ``index`` (waits for it)."""
         try:
             status, value = self._connections[index].recv()
         except (EOFError, OSError) as error:
-            self._busy[index] = False
+            self._pending[index] = 0
             raise WorkerError(f"worker {index} (pid {self._processes[index].pid}) died") from error
-        self._busy[index] = False
+        self._pending[index] -= 1
         if status == "error":
             raise WorkerError(f"a task failed in worker {index}:\n{value}")
         return value
@@ -153,8 +152,8 @@ class WorkerPool:
     def drain(self) -> None:
         """Wait for every task still running and drop its result (after a failure: the
         pool can then be used again)."""
-        for index, busy in enumerate(self._busy):
-            if busy:
+        for index in range(len(self)):
+            while self._pending[index]:
                 try:
                     self.receive(index)
                 except WorkerError:
@@ -164,24 +163,26 @@ class WorkerPool:
         """Send every worker a copy of ``agent`` (its ``to_dict()``)."""
         self.broadcast(_load, agent.to_dict())
 
-    def imap(self, tasks):
-        """Run ``tasks`` (``(function, args)`` pairs, independent) on whichever worker is free;
-        yield their results in the order of ``tasks``."""
+    def imap(self, tasks, depth: int = 2):
+        """Run ``tasks`` (``(function, args)`` pairs, independent) on whichever worker is free,
+        each worker holding up to ``depth`` of them (so that it keeps working while the
+        caller is busy between two results); yield their results in the order of ``tasks``."""
         tasks = list(tasks)
         results: dict[int, object] = {}
-        running: dict[int, int] = {}  # worker -> task
+        running: dict[int, deque] = {index: deque() for index in range(len(self))}
         queued = deque(enumerate(tasks))
         next_result = 0
         try:
             while next_result < len(tasks):
-                for index in range(len(self)):
-                    if queued and index not in running:
-                        number, (function, args) = queued.popleft()
-                        self.send(index, function, *args)
-                        running[index] = number
-                ready = wait([self._connections[index] for index in running])
-                for index in [i for i in list(running) if self._connections[i] in ready]:
-                    results[running.pop(index)] = self.receive(index)
+                for _ in range(depth):  # one task a worker at a time: tasks go round the workers
+                    for index in range(len(self)):
+                        if queued and len(running[index]) < depth:
+                            number, (function, args) = queued.popleft()
+                            self.send(index, function, *args)
+                            running[index].append(number)
+                ready = wait([self._connections[i] for i in running if running[i]])
+                for index in [i for i in running if running[i] and self._connections[i] in ready]:
+                    results[running[index].popleft()] = self.receive(index)
                 while next_result in results:
                     yield results.pop(next_result)
                     next_result += 1
@@ -202,4 +203,4 @@ class WorkerPool:
                 process.terminate()
                 process.join()
             connection.close()
-        self._connections, self._processes, self._busy = [], [], []
+        self._connections, self._processes, self._pending = [], [], []
