@@ -17,7 +17,8 @@ TINY = [
     "--max-episodes", "2", "--max-iterations", "1", "--max-episode-steps", "10",
     "--eval-starts", "2", "--phase-eval-starts", "0", "--codebook-images", "5",
 ]
-TIMINGS = ("seconds", "per_second")
+#: What a run measures of its machine, not of its learning: times and memory.
+TIMINGS = ("seconds", "per_second", "rss_bytes")
 
 
 def without_timings(value):
