@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from learner import AgentConfig
-from learner.jsonable import to_jsonable
+from learner.jsonable import to_jsonable, write_atomically
 from recording.channels import IMAGE_FORMATS
 
 
@@ -149,11 +149,9 @@ class RunFolder:
         return self.path / name
 
     def write_json(self, name: str, data) -> Path:
-        path = self.file(name)
-        temporary = path.with_name(path.name + ".tmp")
-        temporary.write_text(json.dumps(to_jsonable(data), indent=2, allow_nan=False))
-        temporary.replace(path)
-        return path
+        return write_atomically(
+            self.file(name), json.dumps(to_jsonable(data), indent=2, allow_nan=False)
+        )
 
 
 def make_recorder(args, run: RunFolder, config: dict, arena=None, action_names=None, resume=False):

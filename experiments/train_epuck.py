@@ -32,6 +32,7 @@ from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
 from experiments.plots import draw_tree_pictures, plot_learning_curve
 from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
+from learner.jsonable import write_atomically
 from learner.pool import usable_cores
 from learner.pruning import prune
 from sim.arena import arena_description
@@ -71,9 +72,7 @@ def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -
 def save_best(agent, path: Path, success: float) -> None:
     """The model at the end of a policy phase, with its validation success and phase index."""
     data = {**agent.to_dict(), "validation_success": success, "kept_phase": agent.phase_index_}
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(data))
-    temporary.replace(path)  # atomic: a kill mid-write leaves the previous best
+    write_atomically(path, json.dumps(data))  # a kill mid-write leaves the previous best
 
 
 def best_score(path: Path) -> float:

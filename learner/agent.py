@@ -47,6 +47,7 @@ from learner.events import (
 )
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
+from learner.jsonable import write_atomically
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
 from learner.parallel import run_phase
 from learner.percept import Percept
@@ -290,10 +291,7 @@ class SaccadeTreeAgent:
         if path.is_dir():
             raise ValueError(f"{path} is a folder; give the model a file name, e.g. {path / 'model.json'}")
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(path.name + ".tmp")
-        temporary.write_text(json.dumps(self.to_dict()))
-        temporary.replace(path)
-        return path
+        return write_atomically(path, json.dumps(self.to_dict()))
 
     @classmethod
     def load(cls, path) -> SaccadeTreeAgent:

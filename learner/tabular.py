@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from learner.agent import NotFittedError
-from learner.jsonable import to_jsonable
+from learner.jsonable import to_jsonable, write_atomically
 from learner.qtable import QTable
 
 TABULAR_FORMAT = "saccade-tree-tabular"
@@ -163,10 +163,7 @@ class TabularQAgent:
             "steps": self.steps_,
         }
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(path.name + ".tmp")
-        temporary.write_text(json.dumps(to_jsonable(data), allow_nan=False))
-        temporary.replace(path)
-        return path
+        return write_atomically(path, json.dumps(to_jsonable(data), allow_nan=False))
 
     @classmethod
     def load(cls, path) -> TabularQAgent:
