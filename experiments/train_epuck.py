@@ -71,7 +71,7 @@ def scanpath_picture(agent, env, path: Path, n_images: int = 6, seed: int = 7) -
 
 def save_best(agent, path: Path, success: float) -> None:
     """The model at the end of a policy phase, with its validation success and phase index."""
-    data = {**agent.to_dict(), "validation_success": success, "kept_phase": agent.phase_index_}
+    data = {**agent.to_dict(memories=False), "validation_success": success, "kept_phase": agent.phase_index_}
     write_atomically(path, json.dumps(data))  # a kill mid-write leaves the previous best
 
 

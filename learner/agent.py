@@ -10,7 +10,8 @@
    items that Table II finds aliased is split on the candidate of eq. 6 with
    the largest variance reduction; a leaf none of whose candidates reduces the
    variance keeps its place, draws fresh candidates and stays aliased; memories
-   are then cleared;
+   are then cleared (or, with ``kept_items``, kept across phases for the leaves not
+   split: U-Tree's instances, docs/algorithm.md, 'Kept memory');
 3. a **policy phase** (tree fixed, lines 15-20): ``max_episodes`` episodes of
    Q-learning (eq. 2).
 
@@ -143,6 +144,7 @@ class SaccadeTreeAgent:
             self.settle_rounds_ = 0
             self.finished_ = False
             self.converged_ = False
+            self.memories_ = {}
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
         self._pool = self._check_pool(pool)
         bar = tqdm(
@@ -169,6 +171,7 @@ class SaccadeTreeAgent:
         finally:
             bar.close()
             self._pool = None
+        self.memories_ = {}  # kept memory serves one learn() call (a changed env starts anew)
         if self.config.prune:
             prune(self.tree_, self.q_table_, self.visits_)
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
@@ -257,7 +260,9 @@ class SaccadeTreeAgent:
         }
 
     # -- persistence ---------------------------------------------------------------
-    def to_dict(self) -> dict:
+    def to_dict(self, memories: bool = True) -> dict:
+        """The model as JSON-ready data; with ``memories`` the kept memory of a learn() call
+        in progress too (a checkpoint needs it, a worker's copy does not)."""
         self._require_fitted()
         return {
             "format": MODEL_FORMAT,
@@ -282,6 +287,9 @@ class SaccadeTreeAgent:
                 "episode_index": self.episode_index_,
                 "clock_ns": self.clock_ns_,
                 "curve": self.curve_,
+                "memories": [
+                    [leaf, memory.to_dict()] for leaf, memory in sorted(self.memories_.items())
+                ] if memories else [],
             },
         }
 
@@ -338,6 +346,10 @@ class SaccadeTreeAgent:
         agent.episode_index_ = int(progress["episode_index"])
         agent.clock_ns_ = int(progress["clock_ns"])
         agent.curve_ = list(progress["curve"])
+        agent.memories_ = {
+            int(leaf): LeafMemory.from_dict(agent.tree_.nodes[int(leaf)].candidates, items)
+            for leaf, items in progress.get("memories", [])
+        }
         return agent
 
     # -- set-up --------------------------------------------------------------------
@@ -385,6 +397,7 @@ class SaccadeTreeAgent:
             self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
         self.call_iteration_ = None
         self.unresolved_ = set()
+        self.memories_ = {}
         self.phase_index_ = 0
         self.episode_index_ = 0
         self.clock_ns_ = 0
@@ -459,13 +472,16 @@ class SaccadeTreeAgent:
         config = self.config
         n_actions = self.q_table_.n_actions
         memories, stats = self._run_phase(env, TREE_UPDATE, callback, epsilon=config.update_epsilon)
+        if config.kept_items:
+            memories = self._keep(memories)
         aliased = [
             leaf
             for leaf, memory in sorted(memories.items())
             if len(memory) > config.mem_threshold and is_aliased(memory, n_actions, config.aliasing_threshold)
         ]
         n_splits = self._refine(aliased, memories)
-        self._end_phase(TREE_UPDATE, stats, callback, n_aliased=len(aliased), n_splits=n_splits)
+        self._end_phase(TREE_UPDATE, stats, callback, n_aliased=len(aliased), n_splits=n_splits,
+                        memory_items=sum(len(memory) for memory in memories.values()))
         if n_splits:
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
         if not aliased:
@@ -483,8 +499,38 @@ class SaccadeTreeAgent:
         greedy = None if evaluate is None else float(evaluate(self))
         self._end_phase(POLICY, stats, callback, greedy_success=greedy)
 
+    def _keep(self, memories: dict[int, LeafMemory]) -> dict[int, LeafMemory]:
+        """The kept memory (``kept_items``): this phase's items added to each leaf's, the
+        newest ``kept_items`` kept, every item's TD error recomputed with today's Q."""
+        kept = self.memories_
+        for leaf, memory in memories.items():
+            if leaf in kept:
+                kept[leaf].extend(memory)
+            else:
+                kept[leaf] = memory
+            kept[leaf].keep_last(self.config.kept_items)
+        worth: dict[int, float] = {}
+
+        def value(node: int) -> float:  # max_a Q at a leaf; a since-split state's children
+            if node not in worth:
+                worth[node] = self.tree_.expected(node, lambda leaf: float(self.q_table_.row(leaf).max()))
+            return worth[node]
+
+        gamma = self.config.discount
+        for leaf, memory in kept.items():
+            row = self.q_table_.row(leaf)
+            memory.recompute_deltas(
+                lambda action, reward, next_state, terminated, row=row: reward
+                + (0.0 if terminated else gamma * value(next_state))
+                - row[action]
+            )
+        return kept
+
     def _refine(self, aliased: list[int], memories: dict[int, LeafMemory]) -> int:
-        """Table III for every aliased leaf; returns the number of leaves split."""
+        """Table III for every aliased leaf; returns the number of leaves split. With a kept
+        memory, an aliased leaf no candidate splits keeps its candidates until its memory is
+        full (``kept_items``), so evidence for a split can build up over phases; the memory
+        of a leaf split or given new candidates is forgotten (its items read other tests)."""
         self.unresolved_ = set()
         n_splits = 0
         for leaf in aliased:
@@ -497,9 +543,13 @@ class SaccadeTreeAgent:
                 self.config.split_by_significance,
             )
             if split is None:
-                self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
                 self.unresolved_.add(leaf)
+                if len(memories[leaf]) < self.config.kept_items:
+                    continue  # a kept memory gathers more evidence on the same candidates
+                self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
+                self.memories_.pop(leaf, None)
                 continue
+            self.memories_.pop(leaf, None)
             test = self.tree_.nodes[leaf].candidates[split.candidate]
             children = self.tree_.split(leaf, test, split.value_counts)
             self.q_table_.inherit(leaf, children)
@@ -563,7 +613,7 @@ class SaccadeTreeAgent:
                 memory = memories.get(state)
                 if memory is None:
                     memory = memories[state] = LeafMemory(leaf.candidates)
-                memory.add(values, action, delta)
+                memory.add(values, action, delta, reward, next_state, terminated)
             abs_deltas.append(abs(delta))
             episode_return += reward
             episode_time = self._advance_clock(info, episode_time)
@@ -651,7 +701,8 @@ class SaccadeTreeAgent:
         return env.reset()
 
     def _end_phase(
-        self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0, greedy_success=None
+        self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0, greedy_success=None,
+        memory_items=None,
     ) -> None:
         record = {
             "phase": self.phase_index_,
@@ -665,6 +716,7 @@ class SaccadeTreeAgent:
             "n_aliased": n_aliased,
             "n_splits": n_splits,
             "greedy_success": greedy_success,
+            "memory_items": memory_items,
         }
         self.curve_.append(record)
         callback.on_phase_end(

@@ -71,6 +71,13 @@ class AgentConfig:
     """``max iterations`` of Table I: tree-update phases at most in one ``learn`` call."""
     mem_threshold: int = 10
     """``memThreshold`` of Table I: a leaf needs more items than this to be refined."""
+    kept_items: int = 0
+    """Memory items a leaf keeps across tree-update phases, the newest, until it is split or
+    draws new candidates (U-Tree's instances; docs/algorithm.md, 'Kept memory'): Table II
+    and eq. 6 then judge a leaf on all it gathered, each item's TD error recomputed with
+    the current Q from its stored transition; an aliased leaf that no candidate splits keeps
+    its candidates until its memory is full. 0 (the paper's): a phase's memories are
+    cleared after its refinement, and such a leaf draws new candidates at once."""
     aliasing_threshold: float = 0.001
     """``aliasingThreshold`` of Table II, on the variance of Delta per action."""
     min_gain: float = 1e-6
@@ -143,6 +150,7 @@ class AgentConfig:
             "history_depth",
             "n_past_candidates",
             "mem_threshold",
+            "kept_items",
             "min_child_items",
             "relative_step",
             "max_settle_phases",

@@ -6,6 +6,10 @@ the leaf's candidate tests (words at its q candidate FOAs, then its history
 tests), the action taken and the TD error. Table II calls a leaf aliased when,
 for some action, the variance of ``Delta`` over its items exceeds
 ``aliasing_threshold``.
+
+An item also keeps its transition (``r_{t+1}``, the next state, whether it ended the
+episode), so that a memory kept across phases can have its TD errors recomputed with a
+later Q (U-Tree's instances; docs/algorithm.md, 'Kept memory').
 """
 
 from __future__ import annotations
@@ -21,13 +25,17 @@ class LeafMemory:
         self._values: list[list[int]] = []
         self._actions: list[int] = []
         self._deltas: list[float] = []
+        self._steps: list[tuple[float, int, bool]] = []  # (reward, next state, terminated)
 
-    def add(self, values, action: int, delta: float) -> None:
+    def add(self, values, action: int, delta: float, reward: float, next_state: int,
+            terminated: bool) -> None:
+        """One step's item: the candidates' values, ``a_t``, ``Delta_t`` and its transition."""
         if len(values) != len(self.candidates):
             raise ValueError(f"expected {len(self.candidates)} candidate values, got {len(values)}")
         self._values.append([int(v) for v in values])
         self._actions.append(int(action))
         self._deltas.append(float(delta))
+        self._steps.append((float(reward), int(next_state), bool(terminated)))
 
     def extend(self, other: LeafMemory) -> None:
         """Append ``other``'s items (gathered under the same candidates) after these."""
@@ -36,6 +44,34 @@ class LeafMemory:
         self._values += other._values
         self._actions += other._actions
         self._deltas += other._deltas
+        self._steps += other._steps
+
+    def keep_last(self, n_items: int) -> None:
+        """Forget all but the newest ``n_items`` items."""
+        if len(self) > n_items:
+            for items in (self._values, self._actions, self._deltas, self._steps):
+                del items[: len(items) - n_items]
+
+    def recompute_deltas(self, td_error) -> None:
+        """Each item's ``Delta`` anew: ``td_error(action, reward, next_state, terminated)``
+        (eq. 3 with today's Q, for items gathered under an older one)."""
+        self._deltas = [
+            float(td_error(action, *step)) for action, step in zip(self._actions, self._steps, strict=True)
+        ]
+
+    def to_dict(self) -> dict:
+        """The items (not the candidates, which the tree's leaf holds)."""
+        return {"values": self._values, "actions": self._actions, "deltas": self._deltas,
+                "steps": [list(step) for step in self._steps]}
+
+    @classmethod
+    def from_dict(cls, candidates: tuple, data: dict) -> LeafMemory:
+        memory = cls(candidates)
+        for values, action, delta, step in zip(
+            data["values"], data["actions"], data["deltas"], data["steps"], strict=True
+        ):
+            memory.add(values, action, delta, *step)
+        return memory
 
     def __len__(self) -> int:
         return len(self._actions)

@@ -161,7 +161,7 @@ class WorkerPool:
 
     def load(self, agent) -> None:
         """Send every worker a copy of ``agent`` (its ``to_dict()``)."""
-        self.broadcast(_load, agent.to_dict())
+        self.broadcast(_load, agent.to_dict(memories=False))
 
     def imap(self, tasks, depth: int = 2):
         """Run ``tasks`` (``(function, args)`` pairs, independent) on whichever worker is free,

@@ -29,6 +29,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from learner.history import NULL
 
 
@@ -278,6 +280,20 @@ class SaccadeTree:
             found.append(node.id)
             stack.extend(node.children.values())
         return found
+
+    def expected(self, node_id: int, leaf_value) -> float:
+        """``leaf_value(leaf)`` at a leaf; at an internal node the mean over its children
+        weighted by the traversals into each (uniform where none was counted): what a state
+        that has since been split is worth to a transition remembered from before the split."""
+        node = self.nodes[node_id]
+        if node.is_leaf:
+            return float(leaf_value(node_id))
+        keys = sorted(node.children)
+        weights = np.array([node.visits.get(key, 0) for key in keys], dtype=np.float64)
+        if weights.sum() == 0:
+            weights[:] = 1.0
+        values = [self.expected(node.children[key], leaf_value) for key in keys]
+        return float(np.dot(weights, values) / weights.sum())
 
     def is_ancestor_or_self(self, ancestor: int, node_id: int) -> bool:
         while node_id is not None:

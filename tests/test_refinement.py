@@ -11,7 +11,7 @@ from learner.tree import HistoryTest, SaccadeTest
 def memory_of(candidates, rows):
     memory = LeafMemory(tuple(candidates))
     for *values, action, delta in rows:
-        memory.add(values, action, delta)
+        memory.add(values, action, delta, 0.0, 0, True)
     return memory
 
 
@@ -62,7 +62,7 @@ def test_no_split_when_nothing_reduces_variance():
 
 def test_memory_rejects_wrong_number_of_values():
     with pytest.raises(ValueError, match="expected 2 candidate values"):
-        LeafMemory((SaccadeTest(1, 1), SaccadeTest(2, 2))).add([0], 0, 0.0)
+        LeafMemory((SaccadeTest(1, 1), SaccadeTest(2, 2))).add([0], 0, 0.0, 0.0, 0, True)
 
 
 def test_rare_values_get_no_child_of_their_own_and_go_with_the_commonest():
