@@ -182,6 +182,7 @@ def main(argv=None) -> dict:
         },
         "workers": agent.config.workers,
         **peak_memory(),
+        "peak_memory_items": max((r.get("memory_items") or 0 for r in agent.curve_), default=0),
         "empty_word_fraction": training_empty_fraction,
         "decisions_per_second": decisions / max(time.perf_counter() - started, 1e-9),
         "log_bytes": runkit.log_bytes(args, run),

@@ -479,9 +479,10 @@ class SaccadeTreeAgent:
             for leaf, memory in sorted(memories.items())
             if len(memory) > config.mem_threshold and is_aliased(memory, n_actions, config.aliasing_threshold)
         ]
+        held = sum(len(memory) for memory in memories.values())
         n_splits = self._refine(aliased, memories)
         self._end_phase(TREE_UPDATE, stats, callback, n_aliased=len(aliased), n_splits=n_splits,
-                        memory_items=sum(len(memory) for memory in memories.values()))
+                        memory_items=held)
         if n_splits:
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
         if not aliased:
@@ -731,6 +732,7 @@ class SaccadeTreeAgent:
                 n_aliased,
                 n_splits,
                 greedy_success,
+                memory_items,
             )
         )
         self.phase_index_ += 1

@@ -75,6 +75,7 @@ class PhaseEvent:
     n_aliased: int  # aliased leaves found (tree-update phases; 0 otherwise)
     n_splits: int  # leaves split after this phase
     greedy_success: float | None = None  # learn(evaluate=...)'s figure after a policy phase
+    memory_items: int | None = None  # memory items a tree-update phase's refinement judged
 
 
 class Callback:

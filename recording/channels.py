@@ -116,6 +116,10 @@ JSON_SCHEMAS: dict[str, dict] = {
             "n_aliased": _INTEGER,
             "n_splits": _INTEGER,
             "greedy_success": _NULLABLE_NUMBER,
+            "memory_items": {
+                "type": ["integer", "null"],
+                "description": "memory items a tree-update phase's refinement judged (AgentConfig.kept_items)",
+            },
             "rss_bytes": {**_INTEGER, "description": "resident memory of the learning process"},
             "workers_rss_bytes": {
                 **_INTEGER, "description": "resident memory of its child processes (the workers)"

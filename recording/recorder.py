@@ -487,6 +487,7 @@ class McapRecorder(Callback):
                     "n_aliased": event.n_aliased,
                     "n_splits": event.n_splits,
                     "greedy_success": event.greedy_success,
+                    "memory_items": event.memory_items,
                 }
             ),
             int(event.time_ns),
