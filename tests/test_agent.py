@@ -137,16 +137,18 @@ def test_rlvc_learns_with_presence_tests(textured_images):
     assert all(set(n.children) <= {0, 1} for n in agent.tree_.nodes.values())
 
 
+@pytest.mark.parametrize("kept_items", [0, 30])  # with a kept memory (docs/algorithm.md) too
 def test_a_run_resumed_from_a_checkpoint_ends_exactly_like_an_uninterrupted_one(
-    textured_images, tmp_path
+    textured_images, tmp_path, kept_items
 ):
-    settings = {"seed": 5, "max_episodes": 15, "max_iterations": 4}
+    settings = {"seed": 5, "max_episodes": 15, "max_iterations": 4, "kept_items": kept_items}
     whole = SaccadeTreeAgent(**settings).learn(VisualGridworldEnv(images=textured_images))
 
     class Crash(Exception):
         pass
 
     def checkpoint_then_crash(agent):
+        assert all(len(memory) <= kept_items for memory in agent.memories_.values())
         agent.save(tmp_path / "checkpoint.json")
         if agent.call_iteration_ == 2:
             raise Crash
@@ -157,6 +159,7 @@ def test_a_run_resumed_from_a_checkpoint_ends_exactly_like_an_uninterrupted_one(
         )
     resumed = SaccadeTreeAgent.load(tmp_path / "checkpoint.json")
     assert resumed.call_iteration_ == 2
+    assert bool(resumed.memories_) == bool(kept_items)  # the checkpoint carries a kept memory
     resumed.learn(VisualGridworldEnv(images=textured_images), resume=True)
     assert resumed.to_dict() == whole.to_dict()
 

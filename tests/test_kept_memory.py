@@ -1,12 +1,11 @@
 """Kept memory (``AgentConfig.kept_items``): a leaf's items carried across tree-update phases,
-their TD errors recomputed with the current Q (U-Tree's instances)."""
+their TD errors recomputed with the current Q (U-Tree's instances). A run resumed with a kept memory: tests/test_agent.py."""
 
 import pytest
 
 from learner import SaccadeTreeAgent
 from learner.memory import LeafMemory
 from learner.tree import SaccadeTest, SaccadeTree
-from sim.gridworld import VisualGridworldEnv
 from tests.test_past_percepts import SETTINGS, CueThenChoice, success_rate
 
 
@@ -49,28 +48,6 @@ def test_kept_items_let_a_leaf_split_on_evidence_no_single_phase_holds():
     assert keeping.memories_ == {}  # nothing of it outlives learn()
 
 
-def test_kept_memory_is_bounded_per_leaf_and_a_resumed_run_ends_like_an_uninterrupted_one(
-    textured_images, tmp_path
-):
-    settings = {"seed": 5, "max_episodes": 15, "max_iterations": 4, "kept_items": 30}
-    whole = SaccadeTreeAgent(**settings).learn(VisualGridworldEnv(images=textured_images))
-
-    class Crash(Exception):
-        pass
-
-    def checkpoint_then_crash(agent):
-        assert all(len(memory) <= 30 for memory in agent.memories_.values())
-        agent.save(tmp_path / "checkpoint.json")
-        if agent.call_iteration_ == 2:
-            raise Crash
-
-    with pytest.raises(Crash):
-        SaccadeTreeAgent(**settings).learn(
-            VisualGridworldEnv(images=textured_images), on_iteration=checkpoint_then_crash
-        )
-    resumed = SaccadeTreeAgent.load(tmp_path / "checkpoint.json")
-    assert resumed.memories_  # the checkpoint carries the kept memory
-    resumed.learn(VisualGridworldEnv(images=textured_images), resume=True)
-    assert resumed.to_dict() == whole.to_dict()
+def test_a_negative_bound_is_refused():
     with pytest.raises(ValueError, match="kept_items"):
         SaccadeTreeAgent(kept_items=-1)
