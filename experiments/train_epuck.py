@@ -2,12 +2,13 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores in 10-16 minutes (timings in docs/epuck.md, 'Training'),
-evaluating the greedy policy from 20 validation starts after every policy phase, then
-evaluates the kept model from 50 held-out start poses beside a random policy
-(docs/epuck.md has the results). The run folder holds config.json, checkpoint.json
-(after every iteration), best.json (the best policy phase's model so far),
-model.json, summary.json, tree.png (the tree's top, folded), tree.html (the whole tree to
+learns on 2 cores, with two worker processes, in about 30 minutes (timings in
+docs/performance.md, 'Workers'), evaluating the greedy policy from 20 validation starts
+after every policy phase, then evaluates the kept and the final model from 200 held-out
+start poses beside a random policy (docs/epuck.md has the results). The run folder holds
+config.json, checkpoint.json (after every iteration), best.json (the best policy phase's
+model so far), model.json (the kept model), final_model.json (the last phase's, where
+it is another), summary.json, tree.png (the tree's top, folded), tree.html (the whole tree to
 explore in a browser), scanpaths.png, learning_curve.png and log.mcap; the summary
 prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 
@@ -150,6 +151,9 @@ def main(argv=None) -> dict:
             recorder.close()
     agent.save(run.file("model.json"))
     agent.save(checkpoint)
+    final_file = "model.json" if final is agent else "final_model.json"
+    if final is not agent:  # the last phase's model too, to evaluate or audit it
+        final.save(run.file(final_file))
     try:  # the kept model and, where it is another, the final one, on the held-out starts
         evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env, training.pool)
         final_rates = (evaluation if final is agent
@@ -175,6 +179,7 @@ def main(argv=None) -> dict:
             (r["greedy_success"] for r in agent.curve_ if r["phase"] == kept_phase), None
         ),
         "final_model": {
+            "file": final_file,
             "phase": final_phase,
             "validation_success": final_validation,
             "success_rate": final_rates["success_rate"],

@@ -61,6 +61,8 @@ def test_run_folder_holds_everything(whole_run):
     policy = [r for r in agent.curve_ if r["kind"] == "policy"]
     assert policy and all(0.0 <= r["greedy_success"] <= 1.0 for r in policy)
     assert summary["kept_phase"] in [r["phase"] for r in policy]
+    final = SaccadeTreeAgent.load(whole_run / summary["final_model"]["file"])  # kept or not
+    assert final.curve_[-1]["phase"] == summary["final_model"]["phase"] == agent.curve_[-1]["phase"]
     assert summary["empty_word_fraction"] == 0.0  # the default colour words are never EMPTY
 
 
