@@ -151,8 +151,9 @@ def main(argv=None) -> dict:
             recorder.close()
     agent.save(run.file("model.json"))
     agent.save(checkpoint)
-    final_file = "model.json" if final is agent else "final_model.json"
+    final_file = "model.json"
     if final is not agent:  # the last phase's model too, to evaluate or audit it
+        final_file = "final_model.json"
         final.save(run.file(final_file))
     try:  # the kept model and, where it is another, the final one, on the held-out starts
         evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env, training.pool)

@@ -397,7 +397,6 @@ class SaccadeTreeAgent:
             self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
         self.call_iteration_ = None
         self.unresolved_ = set()
-        self.memories_ = {}
         self.phase_index_ = 0
         self.episode_index_ = 0
         self.clock_ns_ = 0
@@ -514,16 +513,15 @@ class SaccadeTreeAgent:
 
         def value(node: int) -> float:  # max_a Q at a leaf; a since-split state's children
             if node not in worth:
-                worth[node] = self.tree_.expected(node, lambda leaf: float(self.q_table_.row(leaf).max()))
+                worth[node] = self.tree_.expected(node, self.q_table_.value)
             return worth[node]
 
         gamma = self.config.discount
         for leaf, memory in kept.items():
-            row = self.q_table_.row(leaf)
             memory.recompute_deltas(
-                lambda action, reward, next_state, terminated, row=row: reward
-                + (0.0 if terminated else gamma * value(next_state))
-                - row[action]
+                lambda action, reward, next_state, terminated, leaf=leaf: self.q_table_.td_error(
+                    leaf, action, reward, next_state, terminated, gamma, value
+                )
             )
         return kept
 
@@ -545,10 +543,9 @@ class SaccadeTreeAgent:
             )
             if split is None:
                 self.unresolved_.add(leaf)
-                if len(memories[leaf]) < self.config.kept_items:
-                    continue  # a kept memory gathers more evidence on the same candidates
-                self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
-                self.memories_.pop(leaf, None)
+                if len(memories[leaf]) >= self.config.kept_items:  # else: more evidence, same tests
+                    self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
+                    self.memories_.pop(leaf, None)
                 continue
             self.memories_.pop(leaf, None)
             test = self.tree_.nodes[leaf].candidates[split.candidate]

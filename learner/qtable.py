@@ -30,9 +30,16 @@ class QTable:
             row = self.rows[state] = np.full(self.n_actions, self.initial_value)
         return row
 
-    def td_error(self, state, action, reward, next_state, terminal, gamma) -> float:
-        """eq. 3's ``Delta_t``; a terminal step does not bootstrap."""
-        target = reward if terminal else reward + gamma * float(np.max(self.row(next_state)))
+    def value(self, state) -> float:
+        """``max_a Q(state, a)``."""
+        return float(np.max(self.row(state)))
+
+    def td_error(self, state, action, reward, next_state, terminal, gamma, value=None) -> float:
+        """eq. 3's ``Delta_t``; a terminal step does not bootstrap. ``value(next_state)`` is
+        what the next state is worth: :meth:`value` unless given (a kept memory's next state
+        may have been split since: ``SaccadeTree.expected``)."""
+        worth = self.value if value is None else value
+        target = reward if terminal else reward + gamma * worth(next_state)
         return float(target - self.row(state)[action])
 
     def update(self, state, action, reward, next_state, terminal, alpha, gamma) -> float:
