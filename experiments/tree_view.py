@@ -29,6 +29,8 @@ TEST_LABELS = {
     "past-saccade": lambda t: f"FOA ({t['x']},{t['y']})\nat t-{t['lag']}",
     "presence": lambda t: f"word {t['word']}\nanywhere?",
     "sensor": lambda t: f"sensor {t['index']}\n{'/'.join(map(str, t['bins_mm']))} mm",
+    # A binary split: the wrapped test's text, asking for one value (edges yes / no).
+    "equals": lambda t: f"{label_of(t['test'])}\n= {t['value']}?",
 }
 """Test kind -> its node text, from the test's ``to_dict()``."""
 
@@ -36,7 +38,12 @@ TEST_LABELS = {
 def node_label(test) -> str:
     """The text of a test's node: from :data:`TEST_LABELS`, else its kind and fields."""
     fields = test.to_dict()
-    kind = fields.get("kind", type(test).__name__)
+    return label_of({"kind": type(test).__name__, **fields})
+
+
+def label_of(fields: dict) -> str:
+    """The text of a test given as its ``to_dict()``."""
+    kind = fields["kind"]
     if kind in TEST_LABELS:
         return TEST_LABELS[kind](fields)
     return f"{kind}\n" + " ".join(f"{key}={value}" for key, value in fields.items() if key != "kind")
@@ -57,7 +64,7 @@ def edge_label(test, value: int, n_codewords: int, action_names) -> str:
         return action_names[value] if 0 <= value < len(action_names) else str(value)
     if kind == "history":
         return f"in {value}"  # the state lies in this child's subtree
-    if kind == "presence":
+    if kind in ("presence", "equals"):
         return "yes" if value else "no"
     if kind == "sensor":
         bins = fields["bins_mm"]

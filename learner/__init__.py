@@ -12,7 +12,14 @@ from learner.foa import FoaExtractor
 from learner.history import NULL, History
 from learner.qtable import QTable
 from learner.rlvc import RLVCAgent
-from learner.tree import AnchoredSaccadeTest, HistoryTest, PresenceTest, SaccadeTest, SaccadeTree
+from learner.tree import (
+    AnchoredSaccadeTest,
+    EqualsTest,
+    HistoryTest,
+    PresenceTest,
+    SaccadeTest,
+    SaccadeTree,
+)
 
 __all__ = [
     "NULL",
@@ -22,6 +29,7 @@ __all__ = [
     "Callback",
     "Codebook",
     "EpisodeEvent",
+    "EqualsTest",
     "FoaExtractor",
     "History",
     "HistoryTest",

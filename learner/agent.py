@@ -55,7 +55,7 @@ from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
 from learner.refinement import best_split
-from learner.tree import HistoryTest, SaccadeTree, SensorTest, Traversal
+from learner.tree import EqualsTest, HistoryTest, SaccadeTree, SensorTest, Traversal
 
 MODEL_FORMAT = "saccade-tree-model"
 MODEL_VERSION = 1
@@ -540,6 +540,7 @@ class SaccadeTreeAgent:
                 self.config.min_child_items,
                 self.config.max_p_value,
                 self.config.split_by_significance,
+                self.config.binary_splits,
             )
             if split is None:
                 self.unresolved_.add(leaf)
@@ -549,6 +550,8 @@ class SaccadeTreeAgent:
                 continue
             self.memories_.pop(leaf, None)
             test = self.tree_.nodes[leaf].candidates[split.candidate]
+            if split.value is not None:
+                test = EqualsTest(test, split.value)
             children = self.tree_.split(leaf, test, split.value_counts)
             self.q_table_.inherit(leaf, children)
             for child in children:

@@ -28,11 +28,11 @@ import numpy as np
 from learner.anchor import SACCADE_FRAMES
 from learner.foa import valid_centre_ranges
 from learner.tree import (
-    SACCADE_TESTS,
     AnchoredSaccadeTest,
     HistoryTest,
     PastSaccadeTest,
     SaccadeTest,
+    saccade_of,
 )
 
 CANDIDATE_MODES = ("random", "relative")
@@ -95,7 +95,7 @@ class CandidateGenerator:
     def draw(self, path_tests, rng: np.random.Generator) -> tuple:
         """Fresh candidates for a leaf whose root path holds ``path_tests`` (in order)."""
         used = set(path_tests)
-        saccades_on_path = [t for t in path_tests if isinstance(t, SACCADE_TESTS)]
+        saccades_on_path = [s for s in map(saccade_of, path_tests) if s is not None]
         if self.mode == "random":
             centre = None
         elif not saccades_on_path:

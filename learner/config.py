@@ -88,6 +88,11 @@ class AgentConfig:
     max_p_value: float = 1.0
     """A split must pass the F-test of its variance reduction at this level (learner/refinement.py,
     as U-Tree's splits pass a statistical test). 1 (the paper): no test."""
+    binary_splits: bool = False
+    """A split separates one value of its test from all the others (two children, as a binary
+    decision tree's test on one-hot words) instead of giving every value read its child (the
+    paper's). Not in the paper (docs/algorithm.md, 'Binary splits'); state-history tests keep
+    a child per subtree."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""

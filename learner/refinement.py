@@ -8,7 +8,9 @@ where ``L_a`` are the TD errors of the leaf's items with action ``a`` and
 ``L_{a,p,c}`` those among them whose candidate ``p`` read the value ``c``. The
 paper's second line of eq. 6 ("argmax of the weighted sum") is a typo: the
 split maximises the reduction (docs/algorithm.md, 'Learning'). The leaf is split on ``p*`` only
-when the best gain exceeds ``min_gain``.
+when the best gain exceeds ``min_gain``. With binary splits (not in the paper;
+docs/algorithm.md, 'Binary splits') the groups ``c`` of a candidate are one value and all
+the others, so ``p`` ranges over (candidate, value) pairs.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from scipy.stats import f as f_distribution
 
 from learner.memory import LeafMemory
+from learner.tree import is_state_test
 
 
 def variance_reduction(deltas: np.ndarray, values: np.ndarray) -> float:
@@ -59,6 +62,7 @@ class Split:
     action: int  # a*
     gain: float
     value_counts: dict  # value read at p* -> number of items (all actions), the new children
+    value: int | None = None  # binary splits: the value singled out (children 1: it, 0: the rest)
 
 
 def pooled_values(values: np.ndarray, min_items: int) -> np.ndarray:
@@ -72,6 +76,16 @@ def pooled_values(values: np.ndarray, min_items: int) -> np.ndarray:
     return np.where(np.isin(values, rare), commonest, values)
 
 
+def partitions(column: np.ndarray, binary: bool):
+    """The ways one candidate may split the items, as ``(value, column)``: a child per value
+    read (``value`` None), or with ``binary`` and three values or more, each value read
+    against all the others (the column 1 where it was read, else 0)."""
+    observed = np.unique(column)
+    if not binary or observed.size < 3:
+        return [(None, column)]
+    return [(int(value), (column == value).astype(np.int64)) for value in observed]
+
+
 def best_split(
     memory: LeafMemory,
     n_actions: int,
@@ -79,16 +93,20 @@ def best_split(
     min_child_items: int = 1,
     max_p_value: float = 1.0,
     by_significance: bool = False,
+    binary: bool = False,
 ) -> Split | None:
     """``[p*, a*]`` of eq. 6 over all candidates and actions, or None when no gain exceeds ``min_gain``.
 
     With ``by_significance`` the pair with the smallest p-value wins (ties: the larger
     reduction), as U-Tree picks its most significant split, instead of the largest
     reduction: a consistent difference over many items beats a large one over few.
+    With ``binary`` a candidate that reads three values or more (a state-history test
+    excepted, its values are subtrees) splits the items into one value and the rest
+    (:func:`partitions`), scored by the same eq. 6 on the two groups.
 
-    Ties go to the first candidate, then the lowest action, so the choice is
-    deterministic. Candidates that read one value on every item cannot split, nor
-    can those with fewer than two values read on ``min_child_items`` items or more.
+    Ties go to the first candidate (a binary one's lowest value first), then the lowest
+    action, so the choice is deterministic. Candidates that read one value on every item cannot split,
+    nor can those with fewer than two values read on ``min_child_items`` items or more.
     """
     if len(memory) == 0 or not memory.candidates:
         return None
@@ -96,25 +114,34 @@ def best_split(
     values = np.column_stack(
         [pooled_values(column, min_child_items) for column in memory.values.T]
     ).reshape(len(memory), len(memory.candidates))
-    best: tuple[tuple, int, int] | None = None
+    columns = [
+        (candidate, value, column)
+        for candidate, test in enumerate(memory.candidates)
+        for value, column in partitions(values[:, candidate], binary and not is_state_test(test))
+    ]
+    best: tuple[tuple, int, int | None, int] | None = None
     tests = max_p_value < 1.0 or by_significance
     for action in range(n_actions):
         chosen = actions == action
         if chosen.sum() < 2:
             continue
-        for candidate in range(len(memory.candidates)):
+        for candidate, value, column in columns:
             if tests:
-                gain, p_value = split_statistics(deltas[chosen], values[chosen, candidate])
+                gain, p_value = split_statistics(deltas[chosen], column[chosen])
             else:
-                gain, p_value = variance_reduction(deltas[chosen], values[chosen, candidate]), 0.0
+                gain, p_value = variance_reduction(deltas[chosen], column[chosen]), 0.0
             score = (-p_value, gain) if by_significance else (gain,)
             if gain > min_gain and p_value < max_p_value and (best is None or score > best[0]):
-                best = (score, candidate, action)
+                best = (score, candidate, value, action)
     if best is None:
         return None
-    score, candidate, action = best
-    gain = score[-1]
-    observed, counts = np.unique(values[:, candidate], return_counts=True)
+    score, candidate, value, action = best
+    column = values[:, candidate] if value is None else (values[:, candidate] == value).astype(int)
+    observed, counts = np.unique(column, return_counts=True)
     return Split(
-        candidate, action, gain, {int(v): int(n) for v, n in zip(observed, counts, strict=True)}
+        candidate,
+        action,
+        score[-1],
+        {int(v): int(n) for v, n in zip(observed, counts, strict=True)},
+        value,
     )

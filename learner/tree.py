@@ -15,7 +15,10 @@ An internal node holds one test and a child per value observed at it:
   the FOA ``(x, y)`` of the percept ``lag`` steps ago, ``NULL`` before the
   episode start: what the robot saw, not only what it did;
 - :class:`PresenceTest` (the RLVC baseline): does word ``w`` occur anywhere in
-  the image (1) or not (0).
+  the image (1) or not (0);
+- :class:`EqualsTest` (``AgentConfig.binary_splits``): does another test read one
+  given value (1) or any other (0): a split into two children, as a binary decision
+  tree's test on one-hot words, instead of a child per value.
 
 Traversal from the root gives the leaf (the state) and the scanpath: the FOA
 centres where the saccades really looked, in pixels. A value
@@ -178,9 +181,45 @@ class SensorTest:
         return {"kind": self.kind, "index": self.index, "bins_mm": list(self.bins_mm)}
 
 
+@dataclass(frozen=True)
+class EqualsTest:
+    """Does ``test`` read ``value`` (1) or another value (0)? Splits a leaf in two: the
+    items where a FOA shows word ``value`` (or the previous action was ``value``) and all
+    the others, so the others stay together to be split further, where a child per value
+    (the paper's split) leaves each of up to ``|T| + 1`` children with a share of the
+    memory. Not in the paper (docs/algorithm.md, 'Binary splits'). ``foa`` and the word
+    read are the wrapped saccade's, for the scanpath."""
+
+    test: object
+    value: int
+
+    kind = "equals"
+
+    def __post_init__(self):
+        if is_state_test(self.test) or isinstance(self.test, EqualsTest):
+            raise ValueError(f"an equals test cannot wrap {self.test!r}")
+
+    def foa(self, percept) -> tuple[int, int]:
+        return self.test.foa(percept)
+
+    def read(self, percept) -> int:
+        return int(self.test.read(percept) == self.value)
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "value": self.value, "test": self.test.to_dict()}
+
+
+def saccade_of(test):
+    """The saccade a test looks through (itself, or the one an equals test wraps), else None."""
+    inner = test.test if isinstance(test, EqualsTest) else test
+    return inner if isinstance(inner, SACCADE_TESTS) else None
+
+
 def test_from_dict(data: dict):
     """Inverse of ``test.to_dict()``."""
     kind = data.get("kind")
+    if kind == "equals":
+        return EqualsTest(test_from_dict(data["test"]), int(data["value"]))
     if kind == "saccade":
         return SaccadeTest(int(data["x"]), int(data["y"]))
     if kind == "anchored":
@@ -325,9 +364,10 @@ class SaccadeTree:
         scanpath, words, visited = [], [], [node.id]
         while not node.is_leaf:
             value = node.test.read(percept)
-            if isinstance(node.test, SACCADE_TESTS):
-                scanpath.append(node.test.foa(percept))
-                words.append(value)
+            saccade = saccade_of(node.test)
+            if saccade is not None:
+                scanpath.append(saccade.foa(percept))
+                words.append(saccade.read(percept))  # the word itself, memoised in the percept
             key = self.child_key(node, value)
             if count:
                 node.visits[key] = node.visits.get(key, 0) + 1
