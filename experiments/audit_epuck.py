@@ -250,13 +250,8 @@ def load_oracle(path: Path, task) -> TabularQAgent:
     return oracle
 
 
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument(
-        "--model", type=Path, required=True, help="model.json written by train_epuck.py"
-    )
+def add_oracle_arguments(parser) -> None:
+    """``--oracle``, or the episodes and seed of one trained here, and ``--save-oracle``."""
     parser.add_argument(
         "--oracle",
         type=Path,
@@ -275,33 +270,18 @@ def main(argv=None) -> dict:
     parser.add_argument(
         "--save-oracle", type=Path, default=None, help="write the oracle trained here, for --oracle"
     )
-    parser.add_argument("--starts", type=int, default=200, help="seeded start poses (default: 200)")
-    parser.add_argument(
-        "--seed",
-        type=int,
-        default=1000,
-        help="seed of the first start pose (default: 1000, the held-out ones)",
-    )
-    parser.add_argument(
-        "--summary", type=Path, default=None, help="write every figure as JSON here"
-    )
-    args = parser.parse_args(argv)
-    if args.starts < 1 or args.oracle_episodes < 1:
-        runkit.refuse(
-            f"--starts and --oracle-episodes must be >= 1, got {args.starts}, {args.oracle_episodes}"
-        )
+
+
+def check_oracle_arguments(args) -> None:
+    if args.oracle_episodes < 1:
+        runkit.refuse(f"--oracle-episodes must be >= 1, got {args.oracle_episodes}")
     if args.oracle and args.save_oracle:
         runkit.refuse("--save-oracle writes an oracle trained here; with --oracle none is trained")
-    try:
-        agent = SaccadeTreeAgent.load(args.model)
-    except (ValueError, FileNotFoundError) as error:
-        runkit.refuse(error)
-    task = training_task(args.model)
-    env = task.make_env()
-    try:
-        agent.check_env(env)
-    except ValueError as error:
-        runkit.refuse(f"{args.model}: {error}")
+
+
+def obtain_oracle(args, task) -> tuple[TabularQAgent, object]:
+    """The pose oracle of ``--oracle`` (checked against ``task``) or one trained here, and its
+    state function (the pose binned as it was learned)."""
     if args.oracle:
         oracle = load_oracle(args.oracle, task)
         state_of = pose_cells(oracle.context_["cell"], oracle.context_["headings"])
@@ -316,6 +296,42 @@ def main(argv=None) -> dict:
         )
         if args.save_oracle:
             oracle.save(args.save_oracle, pose_context(task, CELL, HEADINGS))
+    return oracle, state_of
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--model", type=Path, required=True, help="model.json written by train_epuck.py"
+    )
+    add_oracle_arguments(parser)
+    parser.add_argument("--starts", type=int, default=200, help="seeded start poses (default: 200)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=1000,
+        help="seed of the first start pose (default: 1000, the held-out ones)",
+    )
+    parser.add_argument(
+        "--summary", type=Path, default=None, help="write every figure as JSON here"
+    )
+    args = parser.parse_args(argv)
+    if args.starts < 1:
+        runkit.refuse(f"--starts must be >= 1, got {args.starts}")
+    check_oracle_arguments(args)
+    try:
+        agent = SaccadeTreeAgent.load(args.model)
+    except (ValueError, FileNotFoundError) as error:
+        runkit.refuse(error)
+    task = training_task(args.model)
+    env = task.make_env()
+    try:
+        agent.check_env(env)
+    except ValueError as error:
+        runkit.refuse(f"{args.model}: {error}")
+    oracle, state_of = obtain_oracle(args, task)
     figures = audit(agent, oracle, state_of, env, args.starts, args.seed)
     wrapped = TabularState(task.make_env(), state_of)
     oracle_rates = rates(GreedyOnState(oracle, wrapped), wrapped, args.starts, args.seed)

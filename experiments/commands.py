@@ -13,6 +13,7 @@ COMMANDS = {
     "train-epuck": "train_epuck",
     "eval-epuck": "eval_epuck",
     "audit-epuck": "audit_epuck",
+    "probe-epuck": "probe_epuck",
     "epuck-baselines": "epuck_baselines",
     "epuck-video": "epuck_video",
     "epuck-pictures": "epuck_pictures",

@@ -1,0 +1,324 @@
+#!/usr/bin/env python
+"""Can a partition of fixed features carry the e-puck task? A supervised probe, in minutes.
+
+    python scripts/probe_epuck.py --oracle oracle.json --episodes 1000 --starts 100 --summary probe.json
+
+Before a 30-minute run tests a kind of state, this asks whether a tree over fixed
+features could do the task at all: it gathers decisions from ``--episodes`` episodes
+of a policy that takes the pose oracle's action (the pose-tabular Q of
+``epuck_baselines.py --states pose --save``, or one trained here) with probability
+``--oracle-share`` and a random one otherwise, labels each decision with the oracle's
+greedy action at the true pose, fits a classification tree to the labels, and rolls
+that tree out greedily from ``--starts`` held-out starts. The pose labels the data only;
+the tree acts on what it reads.
+
+Features: the colour words (as the default agent's: ``EPUCK_AGENT_DEFAULTS``) at a
+``--grid`` of FOAs over the image, with ``--memory`` ``none``, ``action`` (the previous
+action), ``percept`` (the previous image's words) or ``both``. Splits: ``binary``
+(scikit-learn's tree on one-hot words: "does FOA i show word w") or ``multiway`` (a
+child per word read, as the paper's Saccade-Tree splits), both grown best first by Gini
+impurity to ``--leaves`` leaves. docs/epuck.md, 'Probing a partition', has the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.preprocessing import OneHotEncoder
+from sklearn.tree import DecisionTreeClassifier
+from tqdm.auto import tqdm
+
+from experiments import runkit
+from experiments.audit_epuck import add_oracle_arguments, check_oracle_arguments, obtain_oracle
+from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
+from experiments.epuck_baselines import fixed_foa_words
+from learner.foa import valid_centre_ranges
+
+MEMORIES = ("none", "action", "percept", "both")
+SPLITS = ("binary", "multiway")
+
+
+def grid_foas(width: int, height: int, radius: int, columns: int, rows: int) -> list:
+    """``columns x rows`` FOA centres spread evenly over the centres a FOA fits at."""
+    xs, ys = valid_centre_ranges(width, height, radius)
+    return [
+        (int(x), int(y))
+        for y in np.linspace(ys.start, ys.stop - 1, rows).round()
+        for x in np.linspace(xs.start, xs.stop - 1, columns).round()
+    ]
+
+
+class Features:
+    """A decision's feature row: the words now, those of the previous image and the previous
+    action (``-1`` words and action ``n_actions`` where there is no previous decision)."""
+
+    def __init__(self, words_of, n_foas: int, n_actions: int):
+        self.words_of, self.n_foas = words_of, n_foas
+        self.none_words, self.none_action = (-1,) * n_foas, n_actions
+
+    def columns(self, memory: str) -> np.ndarray:
+        """The row's columns a tree with ``memory`` may read."""
+        now = list(range(self.n_foas))
+        previous = list(range(self.n_foas, 2 * self.n_foas))
+        action = [2 * self.n_foas]
+        return np.asarray(
+            now
+            + (previous if memory in ("percept", "both") else [])
+            + (action if memory in ("action", "both") else [])
+        )
+
+    def begin_episode(self) -> None:
+        self.previous_words, self.previous_action = self.none_words, self.none_action
+
+    def row(self, observation) -> tuple[list, tuple]:
+        """The feature row of ``observation`` and its words (for :meth:`took`)."""
+        words = self.words_of(observation, None)
+        return [*words, *self.previous_words, self.previous_action], words
+
+    def took(self, words: tuple, action: int) -> None:
+        self.previous_words, self.previous_action = words, action
+
+
+def gather(env, oracle, state_of, features: Features, episodes: int, share: float, seed: int):
+    """Feature rows and the oracle's labels along ``episodes`` episodes (resets seeded
+    ``seed, seed+1, ...``) of the mixed policy."""
+    rng = np.random.default_rng(seed)
+    rows, labels = [], []
+    for episode in tqdm(range(episodes), desc="gathering", unit="episode", leave=False):
+        observation, info = env.reset(seed=seed + episode)
+        features.begin_episode()
+        while True:
+            row, words = features.row(observation)
+            label = oracle.act({"state": state_of(None, info)})
+            rows.append(row)
+            labels.append(label)
+            action = label if rng.random() < share else int(rng.integers(env.action_space.n))
+            features.took(words, action)
+            observation, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+    return np.asarray(rows, dtype=np.int64), np.asarray(labels, dtype=np.int64)
+
+
+def gini(labels: np.ndarray, n_classes: int) -> float:
+    shares = np.bincount(labels, minlength=n_classes) / max(1, labels.size)
+    return float(1.0 - shares @ shares)
+
+
+@dataclass
+class _Node:
+    items: np.ndarray
+    column: int | None = None
+    children: dict | None = None
+    default: int | None = None  # the child of a value never seen at fit time: the commonest
+    label: int | None = None
+
+
+class MultiwayTree:
+    """A classification tree whose splits give every value of one column its own child (the
+    Saccade-Tree's split), grown best first by the Gini decrease to ``max_leaves`` leaves."""
+
+    def __init__(self, max_leaves: int, n_classes: int):
+        self.max_leaves, self.n_classes = max_leaves, n_classes
+
+    def _best(self, node: _Node, rows, labels) -> tuple[float, int | None]:
+        mine = labels[node.items]
+        before = mine.size * gini(mine, self.n_classes)
+        best = (0.0, None)
+        for column in range(rows.shape[1]):
+            values = rows[node.items, column]
+            observed = np.unique(values)
+            if observed.size < 2:
+                continue
+            after = sum(
+                (values == v).sum() * gini(mine[values == v], self.n_classes) for v in observed
+            )
+            if before - after > best[0] + 1e-12:
+                best = (before - after, column)
+        return best
+
+    def fit(self, rows: np.ndarray, labels: np.ndarray) -> MultiwayTree:
+        self.nodes = [_Node(np.arange(len(rows)))]
+        gains = {0: self._best(self.nodes[0], rows, labels)}
+        leaves = [0]
+        while len(leaves) < self.max_leaves:
+            splittable = [(gains[n][0], -n) for n in leaves if gains[n][1] is not None]
+            if not splittable:
+                break
+            _, negative = max(splittable)
+            node = self.nodes[-negative]
+            node.column = gains[-negative][1]
+            values = rows[node.items, node.column]
+            observed, counts = np.unique(values, return_counts=True)
+            node.default, node.children = int(observed[np.argmax(counts)]), {}
+            leaves.remove(-negative)
+            for value in observed:
+                child = _Node(node.items[values == value])
+                node.children[int(value)] = len(self.nodes)
+                gains[len(self.nodes)] = self._best(child, rows, labels)
+                leaves.append(len(self.nodes))
+                self.nodes.append(child)
+        for node in self.nodes:
+            if node.column is None:
+                node.label = int(np.bincount(labels[node.items], minlength=self.n_classes).argmax())
+        self.n_leaves = len(leaves)
+        return self
+
+    def predict_one(self, row) -> int:
+        node = self.nodes[0]
+        while node.column is not None:
+            node = self.nodes[node.children.get(int(row[node.column]), node.children[node.default])]
+        return node.label
+
+
+class BinaryTree:
+    """scikit-learn's tree on the one-hot features ("does column i read value v"), grown best
+    first to ``max_leaves`` leaves."""
+
+    def __init__(self, max_leaves: int, seed: int):
+        self.encoder = OneHotEncoder(handle_unknown="ignore")
+        self.tree = DecisionTreeClassifier(max_leaf_nodes=max_leaves, random_state=seed)
+
+    def fit(self, rows: np.ndarray, labels: np.ndarray) -> BinaryTree:
+        self.tree.fit(self.encoder.fit_transform(rows), labels)
+        self.n_leaves = int(self.tree.get_n_leaves())
+        return self
+
+    def predict_one(self, row) -> int:
+        return int(self.tree.predict(self.encoder.transform(np.asarray([row])))[0])
+
+
+class TreePolicy:
+    """A fitted tree acting on the features it was fitted to (``rates``' policy interface)."""
+
+    def __init__(self, model, features: Features, columns: np.ndarray):
+        self.model, self.features, self.columns = model, features, columns
+
+    def begin_episode(self) -> None:
+        self.features.begin_episode()
+
+    def act(self, observation) -> int:
+        row, words = self.features.row(observation)
+        action = self.model.predict_one(np.asarray(row)[self.columns])
+        self.features.took(words, action)
+        return action
+
+
+def parse_list(text: str, allowed: tuple | None = None, kind=str) -> list:
+    items = [kind(part) for part in text.split(",") if part]
+    if not items or (allowed and any(item not in allowed for item in items)):
+        raise argparse.ArgumentTypeError(f"expected a comma list of {allowed or kind.__name__}, got {text!r}")
+    return items
+
+
+def main(argv=None) -> list[dict]:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_oracle_arguments(parser)
+    parser.add_argument("--episodes", type=int, default=1000, help="episodes gathered (default: 1000)")
+    parser.add_argument(
+        "--oracle-share",
+        type=float,
+        default=0.7,
+        help="share of the gathering policy's actions that are the oracle's (default: 0.7)",
+    )
+    parser.add_argument(
+        "--grid", default="8x6", help="FOAs as COLUMNSxROWS over the image (default: 8x6)"
+    )
+    parser.add_argument(
+        "--memory",
+        type=lambda t: parse_list(t, MEMORIES),
+        default=["action"],
+        help=f"comma list of {', '.join(MEMORIES)} (default: action)",
+    )
+    parser.add_argument(
+        "--splits",
+        type=lambda t: parse_list(t, SPLITS),
+        default=list(SPLITS),
+        help="comma list of binary, multiway (default: both)",
+    )
+    parser.add_argument(
+        "--leaves",
+        type=lambda t: parse_list(t, kind=int),
+        default=[200, 800],
+        help="comma list of leaf counts (default: 200,800)",
+    )
+    parser.add_argument("--starts", type=int, default=100, help="held-out starts (default: 100)")
+    parser.add_argument(
+        "--eval-seed", type=int, default=1000, help="seed of the first start (default: 1000)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the gathering and the codebook (default: 0)"
+    )
+    parser.add_argument("--summary", default=None, help="write the results as JSON here")
+    args = parser.parse_args(argv)
+    check_oracle_arguments(args)
+    try:
+        columns, rows = (int(n) for n in args.grid.lower().split("x"))
+    except ValueError:
+        runkit.refuse(f"--grid must be COLUMNSxROWS such as 8x6, got {args.grid!r}")
+    if min(args.episodes, args.starts, columns, rows, *args.leaves) < 1 or not 0 <= args.oracle_share <= 1:
+        runkit.refuse("--episodes, --starts, --grid and --leaves must be >= 1, --oracle-share in [0, 1]")
+    task = EpuckTask()
+    env = task.make_env()
+    oracle, state_of = obtain_oracle(args, task)
+    height, width = env.observation_space["image"].shape[:2]
+    foas = grid_foas(width, height, EPUCK_AGENT_DEFAULTS["radius"], columns, rows)
+    features = Features(fixed_foa_words(env, foas, args.seed), len(foas), env.action_space.n)
+    started = time.perf_counter()
+    data, labels = gather(
+        env, oracle, state_of, features, args.episodes, args.oracle_share, 50_000 + args.seed
+    )
+    gathered = time.perf_counter() - started
+    print(f"gathered {len(data)} decisions from {args.episodes} episodes in {gathered:.0f} s")
+    results = []
+    for memory in args.memory:
+        readable = features.columns(memory)
+        for splits in args.splits:
+            for leaves in args.leaves:
+                model = (
+                    BinaryTree(leaves, args.seed)
+                    if splits == "binary"
+                    else MultiwayTree(leaves, env.action_space.n)
+                ).fit(data[:, readable], labels)
+                found = rates(TreePolicy(model, features, readable), env, args.starts, args.eval_seed)
+                results.append(
+                    {
+                        "memory": memory,
+                        "splits": splits,
+                        "leaves": model.n_leaves,
+                        "max_leaves": leaves,
+                        **found,
+                    }
+                )
+                print(
+                    f"memory {memory:8s} {splits:8s} {model.n_leaves:4d} leaves: success "
+                    f"{found['success_rate']:.1%} (95 % {found['success_interval_95'][0]:.0%}-"
+                    f"{found['success_interval_95'][1]:.0%}), collisions "
+                    f"{found['collision_rate']:.1%}, timeouts {found['timeout_rate']:.1%}",
+                    flush=True,
+                )
+    if args.summary:
+        runkit.write_summary_file(
+            args.summary,
+            {
+                "grid": args.grid,
+                "foas": foas,
+                "episodes": args.episodes,
+                "decisions": int(len(data)),
+                "oracle_share": args.oracle_share,
+                "seed": args.seed,
+                "eval_seed": args.eval_seed,
+                "starts": args.starts,
+                "results": results,
+            },
+        )
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,64 @@
+"""scripts/probe_epuck.py: the multi-way tree against hand-made data, the command CI-sized."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from experiments.probe_epuck import BinaryTree, Features, MultiwayTree, grid_foas
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_a_multiway_split_gives_every_value_its_child_and_unseen_values_the_commonest():
+    # Column 1 tells the label (word 2 -> action 1, else 0); column 0 is noise.
+    rng = np.random.default_rng(0)
+    rows = np.column_stack([rng.integers(0, 4, 200), rng.integers(0, 4, 200)])
+    labels = (rows[:, 1] == 2).astype(int)
+    multi = MultiwayTree(max_leaves=10, n_classes=2).fit(rows, labels)
+    assert multi.nodes[0].column == 1 and sorted(multi.nodes[0].children) == [0, 1, 2, 3]
+    assert multi.n_leaves == 4  # pure after one split: nothing more gains
+    assert [multi.predict_one([0, w]) for w in range(4)] == [0, 0, 1, 0]
+    assert multi.predict_one([0, 9]) == multi.predict_one([0, multi.nodes[0].default])
+    binary = BinaryTree(max_leaves=10, seed=0).fit(rows, labels)
+    assert binary.n_leaves == 2  # "column 1 reads 2" or not
+    assert [binary.predict_one([0, w]) for w in range(4)] == [0, 0, 1, 0]
+
+
+def test_features_hold_the_previous_decision_as_asked():
+    features = Features(lambda observation, info: tuple(observation), n_foas=2, n_actions=3)
+    features.begin_episode()
+    row, words = features.row((4, 5))
+    assert row == [4, 5, -1, -1, 3]
+    features.took(words, 1)
+    row, _ = features.row((6, 7))
+    assert row == [6, 7, 4, 5, 1]
+    assert features.columns("none").tolist() == [0, 1]
+    assert features.columns("action").tolist() == [0, 1, 4]
+    assert features.columns("both").tolist() == [0, 1, 2, 3, 4]
+
+
+def test_grid_foas_fit_the_image():
+    foas = grid_foas(320, 240, 20, 8, 6)
+    assert len(foas) == 48 and foas[0] == (20, 20) and foas[-1] == (299, 219)
+
+
+def test_the_command_runs_and_refuses_bad_input(tmp_path):
+    command = [sys.executable, str(ROOT / "scripts" / "probe_epuck.py")]
+    done = subprocess.run(
+        [*command, "--oracle-episodes", "3", "--episodes", "2", "--starts", "2", "--grid", "2x2",
+         "--leaves", "4", "--memory", "none,both", "--summary", str(tmp_path / "probe.json")],
+        capture_output=True, text=True, timeout=300, check=True, cwd=ROOT,
+    )  # fmt: skip
+    summary = json.loads((tmp_path / "probe.json").read_text())
+    assert [(r["memory"], r["splits"]) for r in summary["results"]] == [
+        ("none", "binary"), ("none", "multiway"), ("both", "binary"), ("both", "multiway"),
+    ]  # fmt: skip
+    assert summary["starts"] == 2 and all(0 <= r["success_rate"] <= 1 for r in summary["results"])
+    assert "memory both     multiway" in done.stdout
+    bad = subprocess.run(
+        [*command, "--grid", "8by6"], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert bad.returncode == 2 and "--grid" in bad.stderr
