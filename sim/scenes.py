@@ -199,24 +199,39 @@ def transformed_views(
         )
     image = np.ascontiguousarray(image)
     height, width = image.shape[:2]
+    return [
+        cv2.warpAffine(
+            image, matrix, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+        ).reshape(image.shape)  # OpenCV drops a single channel axis
+        for matrix in view_transforms(
+            (width, height), n_views, rng, max_shift, scale_range, max_rotation_deg
+        )
+    ]
+
+
+def view_transforms(
+    size: tuple[int, int],
+    n_views: int,
+    rng: np.random.Generator,
+    max_shift: float = 0.15,
+    scale_range: tuple[float, float] = (0.8, 1.25),
+    max_rotation_deg: float = 20.0,
+) -> list[np.ndarray]:
+    """The 2 x 3 matrices that :func:`transformed_views` warps an image of ``size``
+    ``(width, height)`` with, drawn from ``rng`` in the same order: a pixel ``p`` of the
+    image goes to ``matrix[:, :2] @ p + matrix[:, 2]`` in the view."""
+    width, height = size
     centre = ((width - 1) / 2, (height - 1) / 2)
-    views = []
+    smallest, largest = scale_range
+    matrices = []
     for _ in range(n_views):
         angle = rng.uniform(-max_rotation_deg, max_rotation_deg)
         scale = np.exp(rng.uniform(np.log(smallest), np.log(largest)))
         shift_x, shift_y = rng.uniform(-max_shift, max_shift, size=2) * (width, height)
         matrix = cv2.getRotationMatrix2D(centre, angle, scale)
         matrix[:, 2] += (shift_x, shift_y)
-        views.append(
-            cv2.warpAffine(
-                image,
-                matrix,
-                (width, height),
-                flags=cv2.INTER_LINEAR,
-                borderMode=cv2.BORDER_REFLECT,
-            ).reshape(image.shape)  # OpenCV drops a single channel axis
-        )
-    return views
+        matrices.append(matrix)
+    return matrices
 
 
 def scene_views(
