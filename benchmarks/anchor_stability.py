@@ -1,7 +1,7 @@
 """How stable the saccade anchor is under the views of Fig. 7 (paper section V; docs/algorithm.md,
 'Anchored saccades').
 
-    python -m benchmarks.anchor_stability             # 16 scenes x 10 views, seconds
+    python -m benchmarks.anchor_stability             # 16 scenes x 10 views, ~10 s of CPU
     python -m benchmarks.anchor_stability --scenes 4  # the first 4 scenes only
 
 Each of the 16 Fig. 7 scenes (:data:`sim.image_sources.N_SOURCE_SCENES`, 640 x 480) gets
@@ -10,8 +10,8 @@ Each of the 16 Fig. 7 scenes (:data:`sim.image_sources.N_SOURCE_SCENES`, 640 x 4
 A view's anchor is judged against the original's anchor carried through the view's
 transform: whether the view's anchor lands on the same scene content. The table gives, per
 method, the share of the views within 10 and 25 pixels of it and beyond 50 (a jump to
-another point), per scene and over all, and the pixels read and CPU milliseconds per image (CPU, not wall-clock, time: the
-numbers hold on a loaded machine).
+another point), per scene and over all, and the pixels read and CPU milliseconds per image
+(this process's CPU time, not the wall clock's, so that a loaded machine does not inflate it).
 
 Methods, measured side by side on the same views in one run:
 
