@@ -367,7 +367,8 @@ class SaccadeTree:
             saccade = saccade_of(node.test)
             if saccade is not None:
                 scanpath.append(saccade.foa(percept))
-                words.append(saccade.read(percept))  # the word itself, memoised in the percept
+                # the word itself: an equals test's wrapped saccade reads it from the percept's memo
+                words.append(value if saccade is node.test else saccade.read(percept))
             key = self.child_key(node, value)
             if count:
                 node.visits[key] = node.visits.get(key, 0) + 1
