@@ -541,6 +541,8 @@ class SaccadeTreeAgent:
                 self.config.max_p_value,
                 self.config.split_by_significance,
                 self.config.binary_splits,
+                self.config.split_criterion,
+                self.q_table_.row(leaf),
             )
             if split is None:
                 self.unresolved_.add(leaf)

@@ -8,6 +8,7 @@ from learner.anchor import SACCADE_FRAMES
 from learner.candidates import CANDIDATE_MODES
 from learner.foa import EXTRACTORS
 from learner.qtable import SELECTIONS
+from learner.refinement import SPLIT_CRITERIA
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,11 @@ class AgentConfig:
     decision tree's test on one-hot words) instead of giving every value read its child (the
     paper's). Not in the paper (docs/algorithm.md, 'Binary splits'); state-history tests keep
     a child per subtree."""
+    split_criterion: str = "variance"
+    """What a split must explain: one action's TD errors (``variance``, eq. 6, the paper's) or
+    a difference between the children's best actions (``utile``, McCallum's utile
+    distinctions; learner/refinement.py, docs/algorithm.md 'Utile splits'), its t-tests at
+    ``max_p_value``."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""
@@ -192,6 +198,10 @@ class AgentConfig:
             raise ValueError(
                 f"anchor_reach must be a fraction of half the image size in (0, 2], "
                 f"got {self.anchor_reach!r}"
+            )
+        if self.split_criterion not in SPLIT_CRITERIA:
+            raise ValueError(
+                f"split_criterion must be one of {SPLIT_CRITERIA}, got {self.split_criterion!r}"
             )
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")

@@ -11,6 +11,19 @@ split maximises the reduction (docs/algorithm.md, 'Learning'). The leaf is split
 when the best gain exceeds ``min_gain``. With binary splits (not in the paper;
 docs/algorithm.md, 'Binary splits') the groups ``c`` of a candidate are one value and all
 the others, so ``p`` ranges over (candidate, value) pairs.
+
+The utile criterion (``criterion="utile"``; not in the paper; docs/algorithm.md, 'Utile
+splits') asks instead what McCallum's U-Tree asks of a distinction: whether the children
+would act differently. Each item's TD target ``y = r + gamma max_b Q(s', b)`` is
+``Q(s, a) + Delta`` (eq. 3); ``a_0`` is the action of the largest mean target over the
+leaf's items, ``a_c`` that over child ``c``'s, and
+
+    gain(p) = sum_c |L_{p,c}| / |L| * (mean y_{c,a_c} - mean y_{c,a_0})
+
+counting only the children where ``a_c`` beats ``a_0`` by a one-sided Welch t-test at
+the split's significance level: the value a greedy policy gains by telling the children
+apart. A split that explains one action's TD errors but leaves every child's best action
+as it was (eq. 6 can prefer such a split) gains nothing here.
 """
 
 from __future__ import annotations
@@ -19,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import f as f_distribution
+from scipy.stats import ttest_ind
 
 from learner.memory import LeafMemory
 from learner.tree import is_state_test
@@ -52,6 +66,51 @@ def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, flo
         return gain, 0.0 if gain > 0.0 else 1.0
     statistic = (gain / (k - 1)) / (within * n / (n - k) / n)
     return gain, float(f_distribution.sf(statistic, k - 1, n - k))
+
+
+SPLIT_CRITERIA = ("variance", "utile")
+
+
+def utile_statistics(
+    targets: np.ndarray, actions: np.ndarray, column: np.ndarray, n_actions: int,
+    max_p_value: float = 1.0, min_items: int = 2,
+) -> tuple[float, float, int]:
+    """The utile gain of one candidate's ``column`` (module docstring), the p-value of its
+    most significant child and that child's best action ``a_c`` (``-1`` where no child
+    gains). A mean needs ``min_items`` items of its action in its group."""
+
+    def best(selected):
+        means = np.full(n_actions, -np.inf)
+        for action in range(n_actions):
+            group = targets[selected & (actions == action)]
+            if group.size >= min_items:
+                means[action] = group.mean()
+        return means
+
+    overall = best(np.ones(targets.size, bool))
+    if not np.isfinite(overall).any():
+        return 0.0, 1.0, -1
+    default = int(np.argmax(overall))
+    gain, p_min, acting, weight = 0.0, 1.0, -1, 0.0
+    for value in np.unique(column):
+        child = column == value
+        means = best(child)
+        own = int(np.argmax(means))
+        if own == default or not means[own] > means[default] > -np.inf:
+            continue
+        ours = targets[child & (actions == own)]
+        theirs = targets[child & (actions == default)]
+        if ours.var() + theirs.var() == 0.0:
+            p_value = 0.0
+        else:
+            p_value = float(ttest_ind(ours, theirs, equal_var=False, alternative="greater").pvalue)
+        p_min = min(p_min, p_value)
+        if p_value < max_p_value:
+            share = child.sum() / column.size
+            gain += share * (means[own] - means[default])
+            if share > weight:
+                acting, weight = own, share
+    return float(gain), p_min, acting
 
 
 @dataclass(frozen=True)
@@ -94,6 +153,8 @@ def best_split(
     max_p_value: float = 1.0,
     by_significance: bool = False,
     binary: bool = False,
+    criterion: str = "variance",
+    q_values: np.ndarray | None = None,
 ) -> Split | None:
     """``[p*, a*]`` of eq. 6 over all candidates and actions, or None when no gain exceeds ``min_gain``.
 
@@ -107,10 +168,15 @@ def best_split(
     Ties go to the first candidate (a binary one's lowest value first), then the lowest
     action, so the choice is deterministic. Candidates that read one value on every item cannot split,
     nor can those with fewer than two values read on ``min_child_items`` items or more.
+
+    With ``criterion="utile"`` a candidate is scored once, not per action, by
+    :func:`utile_statistics` on the items' TD targets, ``q_values[a] + Delta`` (``q_values``:
+    the leaf's row of Q, required); ``max_p_value`` is then the level of its t-tests.
     """
+    if criterion not in SPLIT_CRITERIA:
+        raise ValueError(f"criterion must be one of {SPLIT_CRITERIA}, got {criterion!r}")
     if len(memory) == 0 or not memory.candidates:
         return None
-    actions, deltas = memory.actions, memory.deltas
     values = np.column_stack(
         [pooled_values(column, min_child_items) for column in memory.values.T]
     ).reshape(len(memory), len(memory.candidates))
@@ -120,19 +186,12 @@ def best_split(
         for value, column in partitions(values[:, candidate], binary and not is_state_test(test))
     ]
     best: tuple[tuple, int, int | None, int] | None = None
-    tests = max_p_value < 1.0 or by_significance
-    for action in range(n_actions):
-        chosen = actions == action
-        if chosen.sum() < 2:
-            continue
-        for candidate, value, column in columns:
-            if tests:
-                gain, p_value = split_statistics(deltas[chosen], column[chosen])
-            else:
-                gain, p_value = variance_reduction(deltas[chosen], column[chosen]), 0.0
-            score = (-p_value, gain) if by_significance else (gain,)
-            if gain > min_gain and p_value < max_p_value and (best is None or score > best[0]):
-                best = (score, candidate, value, action)
+    for candidate, value, gain, p_value, action in _scored(
+        memory, columns, n_actions, max_p_value, by_significance, criterion, q_values
+    ):
+        score = (-p_value, gain) if by_significance else (gain,)
+        if gain > min_gain and p_value < max_p_value and (best is None or score > best[0]):
+            best = (score, candidate, value, action)
     if best is None:
         return None
     score, candidate, value, action = best
@@ -145,3 +204,28 @@ def best_split(
         {int(v): int(n) for v, n in zip(observed, counts, strict=True)},
         value,
     )
+
+
+def _scored(memory, columns, n_actions, max_p_value, by_significance, criterion, q_values):
+    """``(candidate, value, gain, p_value, action)`` for every way to split, in the
+    order ties are broken: per action then candidate for eq. 6, per candidate for utile."""
+    actions, deltas = memory.actions, memory.deltas
+    if criterion == "utile":
+        if q_values is None:
+            raise ValueError("the utile criterion needs the leaf's Q values (q_values)")
+        targets = np.asarray(q_values, dtype=np.float64)[actions] + deltas
+        for candidate, value, column in columns:
+            gain, p_value, action = utile_statistics(targets, actions, column, n_actions, max_p_value)
+            yield candidate, value, gain, p_value, action
+        return
+    tests = max_p_value < 1.0 or by_significance
+    for action in range(n_actions):
+        chosen = actions == action
+        if chosen.sum() < 2:
+            continue
+        for candidate, value, column in columns:
+            if tests:
+                gain, p_value = split_statistics(deltas[chosen], column[chosen])
+            else:
+                gain, p_value = variance_reduction(deltas[chosen], column[chosen]), 0.0
+            yield candidate, value, gain, p_value, action
