@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import f as f_distribution
-from scipy.stats import ttest_ind
+from scipy.stats import t as t_distribution
 
 from learner.memory import LeafMemory
 from learner.tree import is_state_test
@@ -98,12 +98,7 @@ def utile_statistics(
         own = int(np.argmax(means))
         if own == default or not means[own] > means[default] > -np.inf:
             continue
-        ours = targets[child & (actions == own)]
-        theirs = targets[child & (actions == default)]
-        if ours.var() + theirs.var() == 0.0:
-            p_value = 0.0
-        else:
-            p_value = float(ttest_ind(ours, theirs, equal_var=False, alternative="greater").pvalue)
+        p_value = welch_p_value(targets[child & (actions == own)], targets[child & (actions == default)])
         p_min = min(p_min, p_value)
         if p_value < max_p_value:
             share = child.sum() / column.size
@@ -111,6 +106,19 @@ def utile_statistics(
             if share > weight:
                 acting, weight = own, share
     return float(gain), p_min, acting
+
+
+def welch_p_value(ours: np.ndarray, theirs: np.ndarray) -> float:
+    """One-sided Welch t-test that ``ours`` has the larger mean (two items or more each);
+    0 where both samples are constant and ours is larger, 1 where they are equal."""
+    se_ours, se_theirs = ours.var(ddof=1) / ours.size, theirs.var(ddof=1) / theirs.size
+    difference = ours.mean() - theirs.mean()
+    if se_ours + se_theirs <= 1e-12 * max(difference**2, 1e-300):
+        return 0.0 if difference > 0 else 1.0
+    dof = (se_ours + se_theirs) ** 2 / (
+        se_ours**2 / (ours.size - 1) + se_theirs**2 / (theirs.size - 1)
+    )
+    return float(t_distribution.sf(difference / np.sqrt(se_ours + se_theirs), dof))
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import pytest
 from learner import SaccadeTreeAgent
 from learner.config import AgentConfig
 from learner.memory import LeafMemory
-from learner.refinement import best_split, utile_statistics
+from learner.refinement import best_split, utile_statistics, welch_p_value
 from learner.tree import SaccadeTest
 from tests.test_binary_splits import SETTINGS, OddOneOut, success_rate
 
@@ -68,3 +68,14 @@ def test_utile_splits_solve_the_task_and_a_seed_gives_the_same_tree():
     again = SaccadeTreeAgent(split_criterion="utile", **SETTINGS).learn(OddOneOut())
     assert again.to_dict()["tree"] == agent.to_dict()["tree"]
     assert success_rate(agent, env) == 1.0
+
+
+def test_welch_p_value_is_scipys_one_sided_test_and_handles_constant_samples():
+    from scipy.stats import ttest_ind
+
+    rng = np.random.default_rng(0)
+    ours, theirs = rng.normal(0.3, 1.0, 12), rng.normal(0.0, 0.5, 7)
+    expected = ttest_ind(ours, theirs, equal_var=False, alternative="greater").pvalue
+    assert welch_p_value(ours, theirs) == pytest.approx(expected)
+    assert welch_p_value(np.full(3, -0.5), np.full(4, -1.0)) == 0.0
+    assert welch_p_value(np.full(3, -1.0), np.full(4, -1.0)) == 1.0
