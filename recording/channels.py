@@ -126,6 +126,10 @@ JSON_SCHEMAS: dict[str, dict] = {
             },
             "log_bytes": {**_INTEGER, "description": "this log's size before the message"},
             "decisions": {**_INTEGER, "description": "decisions of the episodes ended so far"},
+            "recorded_decisions": {
+                **_INTEGER,
+                "description": "of those, the decisions of the episodes recorded in full (log_every)",
+            },
         },
         "The end of a phase with its measures (learner.events.PhaseEvent; docs/algorithm.md, "
         "'Measures'), the run's memory and the log's size (docs/reliability.md, 'A long run').",

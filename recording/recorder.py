@@ -247,6 +247,7 @@ class McapRecorder(Callback):
         )
         self._scene_episode: int | None = None
         self._decisions = 0  # decisions of the episodes ended so far
+        self._recorded_decisions = 0  # of those, the decisions of episodes recorded in full
         self._closed = False
         self._last_flush = time.monotonic()
         # Images waiting for the encoder thread; bounded so that a slow encoder slows the learner
@@ -436,6 +437,8 @@ class McapRecorder(Callback):
         """
         self._check_open()
         self._decisions += int(event.steps)
+        if self.wants_full_episode(event.episode):
+            self._recorded_decisions += int(event.steps)
         self._log_json(
             EPISODE_TOPIC,
             to_jsonable(
@@ -478,6 +481,7 @@ class McapRecorder(Callback):
                     "workers_rss_bytes": sum(resident_bytes(pid) for pid in child_pids()),
                     "log_bytes": self.path.stat().st_size,
                     "decisions": self._decisions,
+                    "recorded_decisions": self._recorded_decisions,
                     "phase": event.phase,
                     "phase_kind": event.phase_kind,
                     "n_states": event.n_states,

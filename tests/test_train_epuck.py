@@ -93,8 +93,13 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run, pymc
     half = ARENA_SIZE / 2
     assert all(abs(p.translation.x) < half and abs(p.translation.y) < half for p in poses)
     assert len({(round(p.translation.x, 4), round(p.translation.y, 4)) for p in poses}) > 1
-    phases = [m for m in run.messages("/metrics/phase") if m["phase_kind"] == "policy"]
+    ends = run.messages("/metrics/phase")
+    phases = [m for m in ends if m["phase_kind"] == "policy"]
     assert phases and all(m["greedy_success"] is not None for m in phases)
+    # Every decision recorded in full has its image; the training episodes' are counted.
+    training = [m for m in steps if m["phase_kind"] != "evaluation"]
+    assert ends[-1]["recorded_decisions"] <= ends[-1]["decisions"]
+    assert 0 < ends[-1]["recorded_decisions"] <= len(training)
     tree = run.messages("/learner/tree")[-1]
     assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
 
