@@ -595,6 +595,7 @@ class SaccadeTreeAgent:
         percept, traversal = self._first_percept(observation, history)
         started_ns, episode_time = self.clock_ns_, float(info.get("time", 0.0))
         episode_return, step, reward, abs_deltas, visited = 0.0, 0, 0.0, [], set()
+        items = []  # (memory, index, reward) of this episode's memory items, in order
         while True:
             state = traversal.leaf
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
@@ -616,7 +617,8 @@ class SaccadeTreeAgent:
                 memory = memories.get(state)
                 if memory is None:
                     memory = memories[state] = LeafMemory(leaf.candidates)
-                memory.add(values, action, delta, reward, next_state, terminated)
+                items.append((memory, memory.add(values, action, delta, reward, next_state,
+                                                  terminated), reward))
             abs_deltas.append(abs(delta))
             episode_return += reward
             episode_time = self._advance_clock(info, episode_time)
@@ -629,6 +631,10 @@ class SaccadeTreeAgent:
             if terminated or truncated:
                 break
             percept, traversal = next_percept, next_traversal
+        discounted = 0.0  # the returns that followed each item, from the episode's end back
+        for memory, index, item_reward in reversed(items):
+            discounted = item_reward + config.discount * discounted
+            memory.set_return(index, discounted)
         return EpisodeRecord(
             episode, kind, step, episode_return, bool(terminated and reward > 0), abs_deltas,
             visited, self.clock_ns_ - started_ns,

@@ -96,9 +96,10 @@ class AgentConfig:
     a child per subtree."""
     split_criterion: str = "variance"
     """What a split must explain: one action's TD errors (``variance``, eq. 6, the paper's) or
-    a difference between the children's best actions (``utile``, McCallum's utile
-    distinctions; learner/refinement.py, docs/algorithm.md 'Utile splits'), its t-tests at
-    ``max_p_value``."""
+    a difference between the children's best actions (McCallum's utile distinctions;
+    learner/refinement.py, docs/algorithm.md 'Utile splits'), its t-tests at ``max_p_value``:
+    by the items' one-step TD targets (``utile``) or by the discounted returns that followed
+    them in their episodes (``utile-return``)."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""

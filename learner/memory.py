@@ -9,7 +9,9 @@ for some action, the variance of ``Delta`` over its items exceeds
 
 An item also keeps its transition (``r_{t+1}``, the next state, whether it ended the
 episode), so that a memory kept across phases can have its TD errors recomputed with a
-later Q (U-Tree's instances; docs/algorithm.md, 'Kept memory').
+later Q (U-Tree's instances; docs/algorithm.md, 'Kept memory'), and the discounted return
+that followed it in its episode, set when the episode ends (U-Tree's "future discounted
+reward"; the ``utile-return`` split criterion, learner/refinement.py).
 """
 
 from __future__ import annotations
@@ -26,16 +28,25 @@ class LeafMemory:
         self._actions: list[int] = []
         self._deltas: list[float] = []
         self._steps: list[tuple[float, int, bool]] = []  # (reward, next state, terminated)
+        self._returns: list[float] = []  # discounted return from the item on; NaN until set
 
     def add(self, values, action: int, delta: float, reward: float, next_state: int,
-            terminated: bool) -> None:
-        """One step's item: the candidates' values, ``a_t``, ``Delta_t`` and its transition."""
+            terminated: bool) -> int:
+        """One step's item: the candidates' values, ``a_t``, ``Delta_t`` and its transition;
+        returns the item's index (for :meth:`set_return`)."""
         if len(values) != len(self.candidates):
             raise ValueError(f"expected {len(self.candidates)} candidate values, got {len(values)}")
         self._values.append([int(v) for v in values])
         self._actions.append(int(action))
         self._deltas.append(float(delta))
         self._steps.append((float(reward), int(next_state), bool(terminated)))
+        self._returns.append(float("nan"))
+        return len(self._actions) - 1
+
+    def set_return(self, index: int, value: float) -> None:
+        """The discounted return ``sum_k gamma^k r_{t+1+k}`` that followed item ``index`` to
+        its episode's end."""
+        self._returns[index] = float(value)
 
     def extend(self, other: LeafMemory) -> None:
         """Append ``other``'s items (gathered under the same candidates) after these."""
@@ -45,11 +56,12 @@ class LeafMemory:
         self._actions += other._actions
         self._deltas += other._deltas
         self._steps += other._steps
+        self._returns += other._returns
 
     def keep_last(self, n_items: int) -> None:
         """Forget all but the newest ``n_items`` items."""
         if len(self) > n_items:
-            for items in (self._values, self._actions, self._deltas, self._steps):
+            for items in (self._values, self._actions, self._deltas, self._steps, self._returns):
                 del items[: len(items) - n_items]
 
     def recompute_deltas(self, td_error) -> None:
@@ -62,7 +74,8 @@ class LeafMemory:
     def to_dict(self) -> dict:
         """The items (not the candidates, which the tree's leaf holds)."""
         return {"values": self._values, "actions": self._actions, "deltas": self._deltas,
-                "steps": [list(step) for step in self._steps]}
+                "steps": [list(step) for step in self._steps],
+                "returns": [None if r != r else r for r in self._returns]}
 
     @classmethod
     def from_dict(cls, candidates: tuple, data: dict) -> LeafMemory:
@@ -71,6 +84,9 @@ class LeafMemory:
             data["values"], data["actions"], data["deltas"], data["steps"], strict=True
         ):
             memory.add(values, action, delta, *step)
+        for index, value in enumerate(data.get("returns", [])):  # absent in older checkpoints
+            if value is not None:
+                memory.set_return(index, value)
         return memory
 
     def __len__(self) -> int:
@@ -88,6 +104,11 @@ class LeafMemory:
     @property
     def deltas(self) -> np.ndarray:
         return np.asarray(self._deltas, dtype=np.float64)
+
+    @property
+    def returns(self) -> np.ndarray:
+        """Each item's discounted return to its episode's end (NaN where not set)."""
+        return np.asarray(self._returns, dtype=np.float64)
 
 
 def action_variances(actions: np.ndarray, deltas: np.ndarray, n_actions: int) -> np.ndarray:

@@ -23,7 +23,10 @@ leaf's items, ``a_c`` that over child ``c``'s, and
 counting only the children where ``a_c`` beats ``a_0`` by a one-sided Welch t-test at
 the split's significance level: the value a greedy policy gains by telling the children
 apart. A split that explains one action's TD errors but leaves every child's best action
-as it was (eq. 6 can prefer such a split) gains nothing here.
+as it was (eq. 6 can prefer such a split) gains nothing here. With
+``criterion="utile-return"`` ``y`` is instead the discounted return that followed the item
+to its episode's end (U-Tree's future discounted reward), which does not bootstrap from the
+values of the (aliased) next states.
 """
 
 from __future__ import annotations
@@ -68,7 +71,7 @@ def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, flo
     return gain, float(f_distribution.sf(statistic, k - 1, n - k))
 
 
-SPLIT_CRITERIA = ("variance", "utile")
+SPLIT_CRITERIA = ("variance", "utile", "utile-return")
 
 
 def utile_statistics(
@@ -179,7 +182,8 @@ def best_split(
 
     With ``criterion="utile"`` a candidate is scored once, not per action, by
     :func:`utile_statistics` on the items' TD targets, ``q_values[a] + Delta`` (``q_values``:
-    the leaf's row of Q, required); ``max_p_value`` is then the level of its t-tests.
+    the leaf's row of Q, required), with ``"utile-return"`` on their returns;
+    ``max_p_value`` is then the level of its t-tests.
     """
     if criterion not in SPLIT_CRITERIA:
         raise ValueError(f"criterion must be one of {SPLIT_CRITERIA}, got {criterion!r}")
@@ -218,12 +222,18 @@ def _scored(memory, columns, n_actions, max_p_value, by_significance, criterion,
     """``(candidate, value, gain, p_value, action)`` for every way to split, in the
     order ties are broken: per action then candidate for eq. 6, per candidate for utile."""
     actions, deltas = memory.actions, memory.deltas
-    if criterion == "utile":
-        if q_values is None:
+    if criterion != "variance":
+        if criterion == "utile-return":
+            targets = memory.returns
+        elif q_values is None:
             raise ValueError("the utile criterion needs the leaf's Q values (q_values)")
-        targets = np.asarray(q_values, dtype=np.float64)[actions] + deltas
+        else:
+            targets = np.asarray(q_values, dtype=np.float64)[actions] + deltas
+        known = np.isfinite(targets)  # items of an older checkpoint may lack their return
         for candidate, value, column in columns:
-            gain, p_value, action = utile_statistics(targets, actions, column, n_actions, max_p_value)
+            gain, p_value, action = utile_statistics(
+                targets[known], actions[known], column[known], n_actions, max_p_value
+            )
             yield candidate, value, gain, p_value, action
         return
     tests = max_p_value < 1.0 or by_significance

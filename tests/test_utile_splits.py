@@ -9,6 +9,9 @@ from learner.memory import LeafMemory
 from learner.refinement import best_split, utile_statistics, welch_p_value
 from learner.tree import SaccadeTest
 from tests.test_binary_splits import SETTINGS, OddOneOut, success_rate
+from tests.test_past_percepts import SETTINGS as PAST_SETTINGS
+from tests.test_past_percepts import CueThenChoice
+from tests.test_past_percepts import success_rate as past_success_rate
 
 
 def memory_of(rows, n_candidates=2):
@@ -79,3 +82,34 @@ def test_welch_p_value_is_scipys_one_sided_test_and_handles_constant_samples():
     assert welch_p_value(ours, theirs) == pytest.approx(expected)
     assert welch_p_value(np.full(3, -0.5), np.full(4, -1.0)) == 0.0
     assert welch_p_value(np.full(3, -1.0), np.full(4, -1.0)) == 1.0
+
+
+def test_items_carry_the_discounted_return_that_followed_them(monkeypatch):
+    import learner.agent
+
+    seen = []
+
+    def recording(memory, *args, **kwargs):
+        seen.append(memory)
+        return best_split(memory, *args, **kwargs)
+
+    monkeypatch.setattr(learner.agent, "best_split", recording)
+    settings = {**PAST_SETTINGS, "max_iterations": 1, "discount": 0.8}
+    SaccadeTreeAgent(split_criterion="utile-return", **settings).learn(CueThenChoice())
+    items = [(step, r) for m in seen for step, r in zip(m.to_dict()["steps"], m.returns, strict=True)]
+    assert items and all(np.isfinite(r) for _, r in items)
+    for (reward, _, terminated), value in items:
+        # The choice ends the episode (its return is its reward); the cue's step earns 0 and
+        # is followed by the choice's +-1.
+        if terminated:
+            assert value == reward
+        else:
+            assert abs(value) == pytest.approx(0.8)
+    loaded = LeafMemory.from_dict(seen[0].candidates, seen[0].to_dict())
+    assert np.array_equal(loaded.returns, seen[0].returns)
+
+
+def test_utile_return_splits_find_a_cue_seen_before():
+    env = CueThenChoice()
+    agent = SaccadeTreeAgent(split_criterion="utile-return", n_past_candidates=2, **PAST_SETTINGS).learn(env)
+    assert past_success_rate(agent, env) == 1.0
