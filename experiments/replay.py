@@ -2,7 +2,9 @@
 
 Reads a run log written by :class:`recording.McapRecorder` (a killed run's
 truncated file too) and prints the episodes, returns and the tree's growth per
-phase (``/metrics/phase``). With ``--video`` it draws each recorded image with
+phase (``/metrics/phase``). With ``--sizes`` it prints, per phase, the share of the
+decisions recorded in full and each topic's bytes per such decision (before the chunks'
+compression; docs/reliability.md, 'What the log's bytes per decision are made of'). With ``--video`` it draws each recorded image with
 what ``/camera/foa`` holds (the FOA circles of radius ``r``, the scanpath, the
 word read at each FOA) and the step's action and reward, as Foxglove's Image
 panel shows them.
@@ -11,6 +13,7 @@ Examples
 --------
     python scripts/replay.py runs/gridworld/run.mcap
     python scripts/replay.py runs/gridworld/run.mcap --video replay.mp4 --fps 4
+    python scripts/replay.py runs/epuck/log.mcap --sizes
 """
 
 from __future__ import annotations
@@ -73,6 +76,36 @@ def summarize(run: RunLog, path: Path) -> str:
                 f"{_number(phase['success_rate']):>7} {phase['n_aliased']:>7} "
                 f"{phase['n_splits']:>6}"
             )
+    return "\n".join(lines)
+
+
+def sizes(run: RunLog) -> str:
+    """Per phase: decisions, the share recorded in full (their ``/camera/image`` messages
+    over the phase's decisions) and each topic's bytes per decision recorded in full, the
+    messages counted up to the phase end's log time."""
+    ends = run.get(PHASE_TOPIC, [])
+    if not ends:
+        return "sizes: the run has no phase ends"
+    topics = sorted(topic for topic in run if topic != PHASE_TOPIC)
+    short = [topic.rsplit("/", 1)[-1] for topic in topics]
+    lines = [
+        "bytes per decision recorded in full, by topic, per phase:",
+        f"{'phase':>5} {'decisions':>9} {'share':>6} " + " ".join(f"{name:>8}" for name in short),
+    ]
+    cursor, start, decisions = {topic: 0 for topic in topics}, -1, 0
+    for end in ends:
+        totals = dict.fromkeys(topics, 0)
+        for topic in topics:
+            logged = run[topic]
+            while cursor[topic] < len(logged) and logged[cursor[topic]].log_time <= end.log_time:
+                totals[topic] += logged[cursor[topic]].size
+                cursor[topic] += 1
+        recorded = cursor.get(IMAGE_TOPIC, 0) - max(start, 0)
+        start = cursor.get(IMAGE_TOPIC, 0)
+        phase_decisions, decisions = end.message["decisions"] - decisions, end.message["decisions"]
+        per = [f"{totals[topic] / recorded:>8.0f}" if recorded else f"{'-':>8}" for topic in topics]
+        share = recorded / phase_decisions if phase_decisions else 0.0
+        lines.append(f"{end.message['phase']:>5} {phase_decisions:>9} {share:>6.3f} " + " ".join(per))
     return "\n".join(lines)
 
 
@@ -210,6 +243,11 @@ def main(argv: list[str] | None = None) -> int:
         "(mp4v; falls back to Motion-JPEG .avi when mp4 cannot be written)",
     )
     parser.add_argument(
+        "--sizes",
+        action="store_true",
+        help="print each topic's bytes per decision recorded in full, per phase",
+    )
+    parser.add_argument(
         "--fps", type=float, default=4.0, help="video frames per second (default: 4)"
     )
     parser.add_argument(
@@ -235,6 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         refuse(error)
     print(summarize(run, args.run))
+    if args.sizes:
+        print(sizes(run))
     if args.video is not None:
         written, n_frames = render_video(run, args.video, args.fps, args.scale)
         print(f"video: {written} ({n_frames} frames at {args.fps:g} fps)")

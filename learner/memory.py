@@ -16,6 +16,8 @@ reward"; the ``utile-return`` split criterion, learner/refinement.py).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -75,7 +77,7 @@ class LeafMemory:
         """The items (not the candidates, which the tree's leaf holds)."""
         return {"values": self._values, "actions": self._actions, "deltas": self._deltas,
                 "steps": [list(step) for step in self._steps],
-                "returns": [None if r != r else r for r in self._returns]}
+                "returns": [None if math.isnan(r) else r for r in self._returns]}
 
     @classmethod
     def from_dict(cls, candidates: tuple, data: dict) -> LeafMemory:

@@ -126,10 +126,10 @@ def welch_p_value(ours: np.ndarray, theirs: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class Split:
-    """The winning candidate of eq. 6 for one leaf."""
+    """The winning candidate of eq. 6 (or of the utile criterion) for one leaf."""
 
     candidate: int  # index into the leaf's candidates
-    action: int  # a*
+    action: int  # a* of eq. 6; utile: the best action of the largest child that gains
     gain: float
     value_counts: dict  # value read at p* -> number of items (all actions), the new children
     value: int | None = None  # binary splits: the value singled out (children 1: it, 0: the rest)
@@ -236,7 +236,7 @@ def _scored(memory, columns, n_actions, max_p_value, by_significance, criterion,
             )
             yield candidate, value, gain, p_value, action
         return
-    tests = max_p_value < 1.0 or by_significance
+    tests = max_p_value < 1.0 or by_significance  # else eq. 6 alone, as the paper
     for action in range(n_actions):
         chosen = actions == action
         if chosen.sum() < 2:

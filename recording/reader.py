@@ -24,14 +24,16 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 
 class LoggedMessage(NamedTuple):
-    """One decoded message: its MCAP ``log_time`` (ns) and its content.
+    """One decoded message: its MCAP ``log_time`` (ns), its content and its encoded size.
 
     ``message`` is a protobuf message (``foxglove.CompressedImage``, ...) on the
-    Foxglove-typed topics and a dict on the JSON topics.
+    Foxglove-typed topics and a dict on the JSON topics; ``size`` is the bytes of its
+    data before the chunk's compression.
     """
 
     log_time: int
     message: Any
+    size: int
 
 
 class RunLog(dict):
@@ -121,7 +123,7 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
                         decoder = _decoder(factories, channel, schemas.get(channel.schema_id))
                         decoders[record.channel_id] = decoder
                     messages.setdefault(channel.topic, []).append(
-                        LoggedMessage(record.log_time, decoder(record.data))
+                        LoggedMessage(record.log_time, decoder(record.data), len(record.data))
                     )
                 elif isinstance(record, Schema):
                     schemas[record.id] = record

@@ -11,6 +11,7 @@ import pytest
 from PIL import Image
 
 from experiments.plots import MAX_PIXELS
+from experiments.replay import sizes
 from learner import SaccadeTreeAgent
 from recording import read_run
 from sim.arena import ARENA_SIZE
@@ -102,6 +103,19 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run, pymc
     assert 0 < ends[-1]["recorded_decisions"] <= len(training)
     tree = run.messages("/learner/tree")[-1]
     assert tree == json.loads(json.dumps(SaccadeTreeAgent.load(whole_run / "model.json").tree_.to_dict()))
+
+
+def test_replay_sizes_give_each_topics_bytes_per_recorded_decision(whole_run):
+    run = read_run(whole_run / "log.mcap")
+    images = run["/camera/image"]
+    assert all(logged.size > len(logged.message.data) > 1000 for logged in images)  # JPEGs
+    table = sizes(run).splitlines()
+    header, rows = table[1].split(), [line.split() for line in table[2:]]
+    assert len(rows) == len(run.messages("/metrics/phase"))
+    column = header.index("image")
+    recorded = [row for row in rows if row[column] != "-"]
+    assert recorded and all(int(row[column]) > 1000 for row in recorded)
+    assert all(0 < float(row[2]) <= 1 for row in recorded)
 
 
 @pytest.mark.slow

@@ -140,6 +140,13 @@ def report(results: Report) -> None:
     labels = [short.get(v, NAMES[v]) for v in VARIANTS]
     found = results.bar_figure("fig7a", VARIANTS, labels, keys, title, "fig7a.png")
     rows = [row for variant in VARIANTS for row in variant_rows(results, variant, found, keys)]
+    rows.append(
+        (
+            f"{NAMES['anchored']} minus f2: sri, paired by seed",
+            "n/a",
+            results.difference("fig7a", "anchored", "f2", "sri"),
+        )
+    )
     results.table(
         "Fig. 7a: invariance, navigation over natural scenes",
         rows + perception_rows(results),

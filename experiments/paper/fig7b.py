@@ -60,6 +60,11 @@ def report(results: Report) -> None:
                     + (" and 1 anchor" if variant == "anchored" else ""),
                 )
             )
+    rows += [
+        (f"f2, anchored minus f2: {key}, paired by seed", "n/a",
+         results.difference("fig7b", "anchored", "f2", key))
+        for key in ("sri", "accuracy")
+    ]
     results.table(
         "Fig. 7b: recognition of 16 scenes",
         rows,

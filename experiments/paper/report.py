@@ -6,6 +6,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy import stats
 
 
 def values(records, experiment, variant, key) -> list[float]:
@@ -26,6 +27,22 @@ def mean_std(numbers) -> str:
         return "n/a"
     array = np.asarray(numbers, dtype=np.float64)
     return f"{array.mean():.3g} ± {array.std():.2g}"
+
+
+def paired(differences) -> str:
+    """The per-seed differences of two variants on one measure: mean, standard error (sample
+    std / sqrt n), how many are below zero, the paired t-test's and the Wilcoxon signed-rank
+    test's two-sided p-values; ``n/a`` below two seeds."""
+    d = np.asarray(differences, dtype=np.float64)
+    if d.size < 2:
+        return f"n/a ({d.size} seed)"
+    se = d.std(ddof=1) / np.sqrt(d.size)
+    text = f"{d.mean():+.3g} (SE {se:.2g}), below zero in {(d < 0).sum()} of {d.size} seeds"
+    if se > 0:
+        text += f"; paired t-test p = {stats.ttest_1samp(d, 0.0).pvalue:.2g}"
+    if np.any(d != 0):
+        text += f", Wilcoxon signed-rank p = {stats.wilcoxon(d).pvalue:.2g}"
+    return text
 
 
 def bars(axes, labels, series, ylabel, paper=None):
@@ -84,6 +101,16 @@ class Report:
     def mean_std(self, experiment, variant, key) -> str:
         """:func:`mean_std` of :meth:`values`: one measure of a variant over seeds."""
         return mean_std(self.values(experiment, variant, key))
+
+    def difference(self, experiment, variant, baseline, key) -> str:
+        """:func:`paired` of ``variant`` minus ``baseline`` on ``key``, over the seeds both ran."""
+        by_seed = {
+            (r["variant"], r["seed"]): values([r], experiment, r["variant"], key)[0]
+            for r in self.runs(experiment)
+            if r["variant"] in (variant, baseline)
+        }
+        seeds = sorted(s for v, s in by_seed if v == variant and (baseline, s) in by_seed)
+        return paired([by_seed[(variant, s)] - by_seed[(baseline, s)] for s in seeds])
 
     def bar_figure(self, experiment, variants, labels, keys, title, name):
         """Three bar panels (one per key) of ``experiment``'s variants; returns the values found."""
