@@ -96,9 +96,9 @@ def sizes(run: RunLog) -> str:
     for end in ends:
         totals = dict.fromkeys(topics, 0)
         for topic in topics:
-            logged = run[topic]
+            logged, size = run[topic], run.sizes[topic]
             while cursor[topic] < len(logged) and logged[cursor[topic]].log_time <= end.log_time:
-                totals[topic] += logged[cursor[topic]].size
+                totals[topic] += size[cursor[topic]]
                 cursor[topic] += 1
         recorded = cursor.get(IMAGE_TOPIC, 0) - max(start, 0)
         start = cursor.get(IMAGE_TOPIC, 0)

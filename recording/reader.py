@@ -24,16 +24,14 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 
 class LoggedMessage(NamedTuple):
-    """One decoded message: its MCAP ``log_time`` (ns), its content and its encoded size.
+    """One decoded message: its MCAP ``log_time`` (ns) and its content.
 
     ``message`` is a protobuf message (``foxglove.CompressedImage``, ...) on the
-    Foxglove-typed topics and a dict on the JSON topics; ``size`` is the bytes of its
-    data before the chunk's compression.
+    Foxglove-typed topics and a dict on the JSON topics.
     """
 
     log_time: int
     message: Any
-    size: int
 
 
 class RunLog(dict):
@@ -46,12 +44,17 @@ class RunLog(dict):
     complete : bool
         Whether the file ended with its footer (the recorder was closed). False
         for a file cut short; everything before the cut is still here.
+    sizes : dict of str to list of int
+        Each message's data in bytes (before the chunks' compression), by topic, in the
+        order of the messages.
     """
 
-    def __init__(self, messages: dict[str, list[LoggedMessage]], metadata: dict, complete: bool):
+    def __init__(self, messages: dict[str, list[LoggedMessage]], metadata: dict, complete: bool,
+                 sizes: dict[str, list[int]] | None = None):
         super().__init__(messages)
         self.metadata = metadata
         self.complete = complete
+        self.sizes = sizes or {}
 
     def messages(self, topic: str) -> list[Any]:
         """The decoded messages of ``topic`` without their times (empty if the topic is absent)."""
@@ -107,6 +110,7 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
     decoders: dict[int, Callable[[bytes], Any]] = {}
     messages: dict[str, list[LoggedMessage]] = {}
     metadata: dict[str, dict[str, str]] = {}
+    sizes: dict[str, list[int]] = {}
     complete = False
     with open(path, "rb") as stream:
         if stream.read(8) != b"\x89MCAP0\r\n":
@@ -123,8 +127,9 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
                         decoder = _decoder(factories, channel, schemas.get(channel.schema_id))
                         decoders[record.channel_id] = decoder
                     messages.setdefault(channel.topic, []).append(
-                        LoggedMessage(record.log_time, decoder(record.data), len(record.data))
+                        LoggedMessage(record.log_time, decoder(record.data))
                     )
+                    sizes.setdefault(channel.topic, []).append(len(record.data))
                 elif isinstance(record, Schema):
                     schemas[record.id] = record
                 elif isinstance(record, Channel):
@@ -137,7 +142,7 @@ def read_run(path: str | Path, topics: Iterable[str] | None = None) -> RunLog:
             # The file was cut short (killed writer): keep everything read so far. A chunk the
             # writer had not finished still has its placeholder length and stops reading too.
             complete = False
-    return RunLog(messages, metadata, complete)
+    return RunLog(messages, metadata, complete, sizes)
 
 
 def _decoder(factories, channel: Channel, schema: Schema | None) -> Callable[[bytes], Any]:

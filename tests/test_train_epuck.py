@@ -107,8 +107,8 @@ def test_log_passes_pymcap_doctor_and_poses_follow_the_simulator(whole_run, pymc
 
 def test_replay_sizes_give_each_topics_bytes_per_recorded_decision(whole_run):
     run = read_run(whole_run / "log.mcap")
-    images = run["/camera/image"]
-    assert all(logged.size > len(logged.message.data) > 1000 for logged in images)  # JPEGs
+    images = zip(run["/camera/image"], run.sizes["/camera/image"], strict=True)
+    assert all(size > len(logged.message.data) > 1000 for logged, size in images)  # JPEGs
     table = sizes(run).splitlines()
     header, rows = table[1].split(), [line.split() for line in table[2:]]
     assert len(rows) == len(run.messages("/metrics/phase"))
