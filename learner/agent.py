@@ -37,6 +37,7 @@ from learner.candidates import CandidateGenerator
 from learner.codebook import Codebook
 from learner.config import AgentConfig
 from learner.episodes import EpisodeRecord, PhaseStats, phase_stats
+from learner.fitted import Experience, fit, grid_tests
 from learner.events import (
     POLICY,
     TREE_UPDATE,
@@ -145,6 +146,7 @@ class SaccadeTreeAgent:
             self.finished_ = False
             self.converged_ = False
             self.memories_ = {}
+            self.experience_ = self._new_experience()
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
         self._pool = self._check_pool(pool)
         bar = tqdm(
@@ -172,6 +174,7 @@ class SaccadeTreeAgent:
             bar.close()
             self._pool = None
         self.memories_ = {}  # kept memory serves one learn() call (a changed env starts anew)
+        self.experience_ = None  # so does a fitted tree's experience
         if self.config.prune:
             prune(self.tree_, self.q_table_, self.visits_)
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
@@ -290,6 +293,10 @@ class SaccadeTreeAgent:
                 "memories": [
                     [leaf, memory.to_dict()] for leaf, memory in sorted(self.memories_.items())
                 ] if memories else [],
+                "experience": (
+                    self.experience_.to_dict()
+                    if memories and getattr(self, "experience_", None) is not None else None
+                ),
             },
         }
 
@@ -350,6 +357,8 @@ class SaccadeTreeAgent:
             int(leaf): LeafMemory.from_dict(agent.tree_.nodes[int(leaf)].candidates, items)
             for leaf, items in progress.get("memories", [])
         }
+        experience = progress.get("experience")  # absent before fitted trees
+        agent.experience_ = None if experience is None else Experience.from_dict(experience)
         return agent
 
     # -- set-up --------------------------------------------------------------------
@@ -396,6 +405,7 @@ class SaccadeTreeAgent:
         for leaf in leaves:
             self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
         self.call_iteration_ = None
+        self.experience_ = None
         self.unresolved_ = set()
         self.phase_index_ = 0
         self.episode_index_ = 0
@@ -436,6 +446,23 @@ class SaccadeTreeAgent:
             past_lags=config.past_lags,
         )
         self._history = History(self.history_length())
+        self.fitted_tests_ = ()
+        if config.tree_fitting == "fitted-q":
+            self.fitted_tests_ = grid_tests(
+                width, height, config.radius, tuple(config.fitted_grid),
+                config.past_lags if config.n_past_candidates else 0, config.history_depth,
+                self.candidates_.sensors,
+            )
+
+    @property
+    def fitted(self) -> bool:
+        """Whether the tree is regrown by fitted Q iteration (``tree_fitting = "fitted-q"``)."""
+        return self.config.tree_fitting == "fitted-q"
+
+    def _new_experience(self) -> Experience | None:
+        if not self.fitted:
+            return None
+        return Experience(len(self.fitted_tests_), self.config.fitted_experience)
 
     def history_length(self) -> int:
         """Decisions a :class:`learner.history.History` must remember for this config's tests."""
@@ -443,6 +470,8 @@ class SaccadeTreeAgent:
         return max(config.history_depth, config.past_lags if config.n_past_candidates else 0)
 
     def _draw_candidates(self, leaf: int) -> tuple:
+        if self.fitted:  # a fitted tree's tests are the grid's, read into the experience
+            return ()
         return self.candidates_.draw(self.tree_.path_tests(leaf), self.rng_)
 
     def _percept(self, observation, history: History | None = None) -> Percept:
@@ -471,6 +500,9 @@ class SaccadeTreeAgent:
         config = self.config
         n_actions = self.q_table_.n_actions
         memories, stats = self._run_phase(env, TREE_UPDATE, callback, epsilon=config.update_epsilon)
+        if self.fitted:
+            self._fit_phase(env, stats, callback, evaluate)
+            return
         if config.kept_items:
             memories = self._keep(memories)
         aliased = [
@@ -496,6 +528,23 @@ class SaccadeTreeAgent:
             _, stats = self._run_phase(env, POLICY, callback, epsilon=config.settle_epsilon)
         else:
             _, stats = self._run_phase(env, POLICY, callback)
+        greedy = None if evaluate is None else float(evaluate(self))
+        self._end_phase(POLICY, stats, callback, greedy_success=greedy)
+
+    def _fit_phase(self, env, stats, callback: CallbackList, evaluate=None) -> None:
+        """``fitted-q``'s iteration after its tree-update phase: the tree and Q regrown from the
+        kept experience (learner/fitted.py), then a policy phase that, Q fixed, only gathers."""
+        config = self.config
+        self.tree_, self.q_table_ = fit(
+            self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
+            config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
+            previous=(self.tree_, self.q_table_) if self.tree_.n_leaves > 1 else None,
+        )
+        self.visits_ = Counter()  # the new tree's leaves: reached from here on
+        self._end_phase(TREE_UPDATE, stats, callback, n_splits=self.tree_.n_leaves - 1,
+                        memory_items=len(self.experience_))
+        callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
+        _, stats = self._run_phase(env, POLICY, callback)
         greedy = None if evaluate is None else float(evaluate(self))
         self._end_phase(POLICY, stats, callback, greedy_success=greedy)
 
@@ -596,9 +645,12 @@ class SaccadeTreeAgent:
         started_ns, episode_time = self.clock_ns_, float(info.get("time", 0.0))
         episode_return, step, reward, abs_deltas, visited = 0.0, 0, 0.0, [], set()
         items = []  # (memory, index, reward) of this episode's memory items, in order
+        rows, actions, rewards = [], [], []  # fitted-q: what the grid's tests read, and the steps
         while True:
             state = traversal.leaf
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
+            if self.fitted:
+                rows.append([test.read(percept) for test in self.fitted_tests_])
             if kind == TREE_UPDATE:
                 leaf = self.tree_.nodes[state]
                 values = [test.read(percept) for test in leaf.candidates]
@@ -608,8 +660,15 @@ class SaccadeTreeAgent:
             self.visits_[state] += 1
             visited.add(state)
             next_state = state if terminated else next_traversal.leaf
-            if kind == POLICY:
+            if self.fitted:
+                actions.append(action)
+                rewards.append(reward)
+            if kind == POLICY and not self.fitted:
                 delta = self._q_update(state, action, reward, next_state, terminated)
+            elif kind == POLICY:
+                delta = self.q_table_.td_error(
+                    state, action, reward, next_state, terminated, config.discount
+                )
             else:
                 delta = self.q_table_.td_error(
                     state, action, reward, next_state, terminated, config.discount
@@ -631,6 +690,8 @@ class SaccadeTreeAgent:
             if terminated or truncated:
                 break
             percept, traversal = next_percept, next_traversal
+        if self.fitted and not terminated:  # the percept the last decision led to
+            rows.append([test.read(next_percept) for test in self.fitted_tests_])
         discounted = 0.0  # the returns that followed each item, from the episode's end back
         for memory, index, item_reward in reversed(items):
             discounted = item_reward + config.discount * discounted
@@ -638,6 +699,7 @@ class SaccadeTreeAgent:
         return EpisodeRecord(
             episode, kind, step, episode_return, bool(terminated and reward > 0), abs_deltas,
             visited, self.clock_ns_ - started_ns,
+            (rows, actions, rewards, bool(terminated)) if self.fitted else None,
         )
 
     def _first_percept(self, observation, history: History):
@@ -696,6 +758,8 @@ class SaccadeTreeAgent:
         )
 
     def _end_episode(self, record: EpisodeRecord, callback: CallbackList) -> None:
+        if record.transitions is not None and self.experience_ is not None:
+            self.experience_.add(*record.transitions)
         callback.on_episode_end(
             EpisodeEvent(
                 self.clock_ns_, self.phase_index_, record.kind, record.episode, record.steps,

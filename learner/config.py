@@ -10,6 +10,8 @@ from learner.foa import EXTRACTORS
 from learner.qtable import SELECTIONS
 from learner.refinement import SPLIT_CRITERIA
 
+TREE_FITTINGS = ("incremental", "fitted-q")
+
 
 @dataclass(frozen=True)
 class AgentConfig:
@@ -100,6 +102,24 @@ class AgentConfig:
     learner/refinement.py, docs/algorithm.md 'Utile splits'), its t-tests at ``max_p_value``:
     by the items' one-step TD targets (``utile``) or by the discounted returns that followed
     them in their episodes (``utile-return``)."""
+    tree_fitting: str = "incremental"
+    """How the tree grows: a split at a time where a phase's TD errors show aliasing
+    (``incremental``, Table I), or regrown whole after each tree-update phase by fitted Q
+    iteration on the run's kept experience (``fitted-q``, learner/fitted.py, docs/algorithm.md
+    'Fitted trees'; then Q is not learned online and policy phases only gather)."""
+    fitted_grid: tuple = (8, 6)
+    """``fitted-q``: the FOA centres the kept experience reads, columns x rows over the image;
+    with ``n_past_candidates`` the same FOAs of the ``past_lags`` previous percepts too, and
+    the previous ``history_depth`` actions."""
+    fitted_leaves: int = 300
+    """``fitted-q``: leaves a fitted tree grows to at most."""
+    fitted_min_items: int = 10
+    """``fitted-q``: a test value read by fewer of a leaf's decisions joins the commonest value's child."""
+    fitted_iterations: int = 10
+    """``fitted-q``: rounds of targets and regrown trees per fit (warm-started from the last fit)."""
+    fitted_experience: int = 100_000
+    """``fitted-q``: decisions kept, the newest (about 200 bytes each for the 97 tests of the
+    e-puck's grid and memory)."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""
@@ -152,6 +172,10 @@ class AgentConfig:
             "max_iterations",
             "codebook_images",
             "workers",
+            "fitted_leaves",
+            "fitted_min_items",
+            "fitted_iterations",
+            "fitted_experience",
         )
         for name in positive_ints:
             value = getattr(self, name)
@@ -204,6 +228,19 @@ class AgentConfig:
             raise ValueError(
                 f"split_criterion must be one of {SPLIT_CRITERIA}, got {self.split_criterion!r}"
             )
+        if self.tree_fitting not in TREE_FITTINGS:
+            raise ValueError(f"tree_fitting must be one of {TREE_FITTINGS}, got {self.tree_fitting!r}")
+        if self.tree_fitting == "fitted-q" and (
+            self.saccade_frame != "image" or self.binary_splits or self.root_on_previous_action
+        ):
+            raise ValueError(
+                "tree_fitting='fitted-q' grows multiway splits on image-locked FOAs from a single "
+                "root: use it with saccade_frame='image', binary_splits=False, "
+                "root_on_previous_action=False"
+            )
+        grid = tuple(self.fitted_grid)
+        if len(grid) != 2 or any(isinstance(n, bool) or int(n) != n or n < 1 for n in grid):
+            raise ValueError(f"fitted_grid must be (columns, rows), each >= 1, got {self.fitted_grid!r}")
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
         if not 0 < self.learning_rate <= 1:

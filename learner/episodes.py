@@ -24,6 +24,7 @@ class EpisodeRecord:
     abs_deltas: list
     visited: set
     duration_ns: int  # simulated time it took
+    transitions: tuple | None = None  # fitted-q: (rows, actions, rewards, terminated) for Experience
 
 
 @dataclass

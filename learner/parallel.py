@@ -66,8 +66,8 @@ class EpisodeOutcome:
 def run_phase(agent, pool, env, kind: str, callback: CallbackList, epsilon: float):
     """One phase of ``kind`` on ``pool``: ``(memories, PhaseStats)`` as ``agent._run_phase``."""
     pool.load(agent)
-    if kind == TREE_UPDATE:
-        return _independent_phase(agent, pool, env, callback, epsilon)
+    if kind == TREE_UPDATE or agent.fitted:  # Q fixed: independent episodes
+        return _independent_phase(agent, pool, env, kind, callback, epsilon)
     return _side_by_side_phase(agent, pool, callback, epsilon)
 
 
@@ -101,14 +101,14 @@ def _episode_task(worker, kind, epsilon, seeds, episode) -> EpisodeOutcome:
     return outcome
 
 
-def _independent_phase(agent, pool, env, callback, epsilon):
+def _independent_phase(agent, pool, env, kind, callback, epsilon):
     n_episodes = agent.config.max_episodes
     first = agent.episode_index_
     agent.episode_index_ += n_episodes
     seeds = [episode_seeds(agent._env_seed, agent.phase_index_, k) for k in range(n_episodes)]
     here = [callback.wants_full_episode(first + k) for k in range(n_episodes)]
     remote = pool.imap(
-        (_episode_task, (TREE_UPDATE, epsilon, seeds[k], first + k))
+        (_episode_task, (kind, epsilon, seeds[k], first + k))
         for k in range(n_episodes)
         if not here[k]
     )
@@ -117,7 +117,7 @@ def _independent_phase(agent, pool, env, callback, epsilon):
     records = []
     for k in range(n_episodes):
         if here[k]:  # the clock moves as the episode runs
-            outcome = run_apart(agent, env, TREE_UPDATE, epsilon, seeds[k], first + k, callback)
+            outcome = run_apart(agent, env, kind, epsilon, seeds[k], first + k, callback)
         else:
             outcome = next(remote)
             agent.clock_ns_ += outcome.record.duration_ns
