@@ -17,7 +17,10 @@ Features: the colour words (as the default agent's: ``EPUCK_AGENT_DEFAULTS``) at
 action), ``percept`` (the previous image's words) or ``both``. Splits: ``binary``
 (scikit-learn's tree on one-hot words: "does FOA i show word w") or ``multiway`` (a
 child per word read, as the paper's Saccade-Tree splits), both grown best first by Gini
-impurity to ``--leaves`` leaves. docs/epuck.md, 'Probing a partition', has the figures.
+impurity to ``--leaves`` leaves. ``--labels fitted-q`` fits instead, on the same decisions,
+the learner's own fitted Q iteration (learner/fitted.py: multiway splits, targets from the
+rewards alone, ``AgentConfig.tree_fitting = "fitted-q"``): what the same features give when no
+one says which action is right. docs/epuck.md, 'Probing a partition', has the figures.
 """
 
 from __future__ import annotations
@@ -35,10 +38,24 @@ from experiments import runkit
 from experiments.audit_epuck import add_oracle_arguments, check_oracle_arguments, obtain_oracle
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
 from experiments.epuck_baselines import fixed_foa_words
+from learner.config import AgentConfig
+from learner.fitted import Experience, fit, leaves_of
 from learner.foa import valid_centre_ranges
+from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
 
 MEMORIES = ("none", "action", "percept", "both")
 SPLITS = ("binary", "multiway")
+LABELS = ("oracle", "fitted-q")
+
+
+def grid_tests(foas: list) -> tuple:
+    """The learner's tests that read a feature row's columns, in order: the saccades to
+    ``foas``, the same FOAs of the previous percept, the previous action."""
+    return (
+        *(SaccadeTest(x, y) for x, y in foas),
+        *(PastSaccadeTest(x, y, 1) for x, y in foas),
+        HistoryTest(1, "action"),
+    )
 
 
 def grid_foas(width: int, height: int, radius: int, columns: int, rows: int) -> list:
@@ -84,12 +101,16 @@ class Features:
 
 def gather(env, oracle, state_of, features: Features, episodes: int, share: float, seed: int):
     """Feature rows and the oracle's labels along ``episodes`` episodes (resets seeded
-    ``seed, seed+1, ...``) of the mixed policy."""
+    ``seed, seed+1, ...``) of the mixed policy, and the same decisions as
+    :class:`learner.fitted.Experience` (the feature rows before and after each, the actions
+    and rewards) for labels fitted from the rewards alone."""
     rng = np.random.default_rng(seed)
     rows, labels = [], []
+    experience = Experience(2 * features.n_foas + 1, capacity=10**8)
     for episode in tqdm(range(episodes), desc="gathering", unit="episode", leave=False):
         observation, info = env.reset(seed=seed + episode)
         features.begin_episode()
+        taken, rewards = [], []
         while True:
             row, words = features.row(observation)
             label = oracle.act({"state": state_of(None, info)})
@@ -97,10 +118,14 @@ def gather(env, oracle, state_of, features: Features, episodes: int, share: floa
             labels.append(label)
             action = label if rng.random() < share else int(rng.integers(env.action_space.n))
             features.took(words, action)
-            observation, _, terminated, truncated, info = env.step(action)
+            observation, reward, terminated, truncated, info = env.step(action)
+            taken.append(action)
+            rewards.append(reward)
             if terminated or truncated:
                 break
-    return np.asarray(rows, dtype=np.int64), np.asarray(labels, dtype=np.int64)
+        after = [] if terminated else [features.row(observation)[0]]
+        experience.add(rows[len(rows) - len(taken):] + after, taken, rewards, terminated)
+    return np.asarray(rows, dtype=np.int64), np.asarray(labels, dtype=np.int64), experience
 
 
 def gini(labels: np.ndarray, n_classes: int) -> float:
@@ -191,6 +216,32 @@ class BinaryTree:
         return int(self.tree.predict(self.encoder.transform(np.asarray([row])))[0])
 
 
+class FittedQ:
+    """The learner's own fit (:func:`learner.fitted.fit`: fitted Q iteration, multiway splits)
+    on the gathered decisions, from their rewards alone: the oracle labels nothing."""
+
+    def __init__(self, max_leaves: int, tests: tuple, n_actions: int, iterations: int = 40):
+        self.max_leaves, self.tests, self.n_actions = max_leaves, tests, n_actions
+        self.iterations = iterations
+
+    def fit(self, experience: Experience, columns: np.ndarray) -> FittedQ:
+        readable = Experience(len(columns), len(experience))
+        for name in ("actions", "rewards", "terminated"):
+            setattr(readable, name, getattr(experience, name))
+        readable.rows, readable.next_rows = experience.rows[:, columns], experience.next_rows[:, columns]
+        self.tests = tuple(self.tests[c] for c in columns)
+        config = AgentConfig(**EPUCK_AGENT_DEFAULTS)
+        self.tree, self.q_table = fit(
+            readable, self.tests, self.n_actions, config.discount, self.max_leaves,
+            config.fitted_min_items, self.iterations,
+        )
+        self.n_leaves = self.tree.n_leaves
+        return self
+
+    def predict_one(self, row) -> int:
+        return self.q_table.greedy(leaves_of(self.tree, self.tests, np.asarray([row]))[0])
+
+
 class TreePolicy:
     """A fitted tree acting on the features it was fitted to (``rates``' policy interface)."""
 
@@ -242,6 +293,14 @@ def main(argv=None) -> list[dict]:
         help="comma list of binary, multiway (default: both)",
     )
     parser.add_argument(
+        "--labels",
+        type=lambda t: parse_list(t, LABELS),
+        default=["oracle"],
+        help="comma list of oracle (trees fitted to the oracle's actions) and fitted-q (the "
+        "learner's fitted Q iteration on the same decisions' rewards, multiway; the oracle "
+        "labels nothing) (default: oracle)",
+    )
+    parser.add_argument(
         "--leaves",
         type=lambda t: parse_list(t, kind=int),
         default=[200, 800],
@@ -270,25 +329,30 @@ def main(argv=None) -> list[dict]:
     foas = grid_foas(width, height, EPUCK_AGENT_DEFAULTS["radius"], columns, rows)
     features = Features(fixed_foa_words(env, foas, args.seed), len(foas), env.action_space.n)
     started = time.perf_counter()
-    data, labels = gather(
+    data, labels, experience = gather(
         env, oracle, state_of, features, args.episodes, args.oracle_share, 50_000 + args.seed
     )
     gathered = time.perf_counter() - started
     print(f"gathered {len(data)} decisions from {args.episodes} episodes in {gathered:.0f} s")
     results = []
+    tests = grid_tests(foas)
+    fits = [(labels_, splits) for labels_ in args.labels
+            for splits in (args.splits if labels_ == "oracle" else ["multiway"])]
     for memory in args.memory:
         readable = features.columns(memory)
-        for splits in args.splits:
+        for labels_, splits in fits:
             for leaves in args.leaves:
-                model = (
-                    BinaryTree(leaves, args.seed)
-                    if splits == "binary"
-                    else MultiwayTree(leaves, env.action_space.n)
-                ).fit(data[:, readable], labels)
+                if labels_ == "fitted-q":
+                    model = FittedQ(leaves, tests, env.action_space.n).fit(experience, readable)
+                elif splits == "binary":
+                    model = BinaryTree(leaves, args.seed).fit(data[:, readable], labels)
+                else:
+                    model = MultiwayTree(leaves, env.action_space.n).fit(data[:, readable], labels)
                 found = rates(TreePolicy(model, features, readable), env, args.starts, args.eval_seed)
                 results.append(
                     {
                         "memory": memory,
+                        "labels": labels_,
                         "splits": splits,
                         "leaves": model.n_leaves,
                         "max_leaves": leaves,
@@ -296,7 +360,7 @@ def main(argv=None) -> list[dict]:
                     }
                 )
                 print(
-                    f"memory {memory:8s} {splits:8s} {model.n_leaves:4d} leaves: success "
+                    f"memory {memory:8s} {labels_:8s} {splits:8s} {model.n_leaves:4d} leaves: success "
                     f"{found['success_rate']:.1%} (95 % {found['success_interval_95'][0]:.0%}-"
                     f"{found['success_interval_95'][1]:.0%}), collisions "
                     f"{found['collision_rate']:.1%}, timeouts {found['timeout_rate']:.1%}",

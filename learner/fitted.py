@@ -232,7 +232,7 @@ def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, m
         next_values = np.zeros(len(experience))
     else:
         tree, q_table = previous
-        next_values = np.array([q_table.value(leaf) for leaf in _leaves_of(tree, tests, experience.next_rows)])
+        next_values = np.array([q_table.value(leaf) for leaf in leaves_of(tree, tests, experience.next_rows)])
     for _ in range(iterations):
         nodes = grower.grow(rewards + bootstrap * next_values)
         leaf_values = np.array([node.q.max() for node in nodes])
@@ -240,7 +240,7 @@ def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, m
     return _to_tree(nodes, tests, n_actions)
 
 
-def _leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> list[int]:
+def leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> list[int]:
     """The leaf of ``tree`` each row of test values reaches (the tree's tests among ``tests``)."""
     column = {test: index for index, test in enumerate(tests)}
     leaves = []
