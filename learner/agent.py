@@ -37,7 +37,6 @@ from learner.candidates import CandidateGenerator
 from learner.codebook import Codebook
 from learner.config import AgentConfig
 from learner.episodes import EpisodeRecord, PhaseStats, phase_stats
-from learner.fitted import Experience, fit, grid_tests
 from learner.events import (
     POLICY,
     TREE_UPDATE,
@@ -47,6 +46,7 @@ from learner.events import (
     PhaseEvent,
     StepEvent,
 )
+from learner.fitted import Experience, fit, grid_tests
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
 from learner.jsonable import write_atomically

@@ -118,8 +118,8 @@ class AgentConfig:
     fitted_iterations: int = 10
     """``fitted-q``: rounds of targets and regrown trees per fit (warm-started from the last fit)."""
     fitted_experience: int = 100_000
-    """``fitted-q``: decisions kept, the newest (about 200 bytes each for the 97 tests of the
-    e-puck's grid and memory)."""
+    """``fitted-q``: decisions kept, the newest (394 bytes each for the 97 tests of the
+    e-puck's grid and memory: 39 MB at 100 000)."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""

@@ -260,6 +260,6 @@ def _to_tree(nodes: list[_Node], tests: tuple, n_actions: int) -> tuple[SaccadeT
             q_table.row(ids[index])[:] = node.q
             continue
         children = tree.split(ids[index], tests[node.column], node.counts)
-        for (value, child), child_id in zip(sorted(node.children.items()), children, strict=True):
-            ids[child] = child_id
+        for key, child_id in zip(sorted(node.children), children, strict=True):
+            ids[node.children[key]] = child_id
     return tree, q_table

@@ -21,6 +21,9 @@ the model (``agent.to_dict()``). What runs where:
   (numbered in the order episodes start), and that reset's reply is taken in the next
   tick. The order depends on nothing but the replies' contents, so a seed and N give one
   model.
+- **Fitted trees** (``tree_fitting = "fitted-q"``): Q is fixed in both phases, so policy
+  phases run as tree-update phases do, as independent episodes; each episode's record
+  carries the decisions it adds to the kept experience, taken in episode order.
 - **Greedy rollouts** (validation and final evaluations): independent episodes on the
   workers, in the order of their start seeds.
 

@@ -8,7 +8,7 @@ import pytest
 
 from experiments.train_gridworld import GridworldTask
 from learner import AgentConfig, SaccadeTreeAgent
-from learner.fitted import Experience, leaves_of, fit, grid_tests
+from learner.fitted import Experience, fit, grid_tests, leaves_of
 from learner.history import NULL
 from learner.pool import WorkerPool
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.probe_epuck import BinaryTree, Features, MultiwayTree, grid_foas
+from experiments.probe_epuck import BinaryTree, Features, MultiwayTree, grid_foas, grid_tests
+from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,19 +46,31 @@ def test_grid_foas_fit_the_image():
     assert len(foas) == 48 and foas[0] == (20, 20) and foas[-1] == (299, 219)
 
 
+def test_the_learner_s_tests_read_the_feature_row_s_columns_in_order():
+    foas = [(20, 20), (40, 20)]
+    assert grid_tests(foas) == (
+        SaccadeTest(20, 20), SaccadeTest(40, 20), PastSaccadeTest(20, 20, 1), PastSaccadeTest(40, 20, 1),
+        HistoryTest(1, "action"),
+    )  # fmt: skip
+    assert len(grid_tests(foas)) == 2 * len(foas) + 1  # Features.row: now, previous image, action
+
+
 def test_the_command_runs_and_refuses_bad_input(tmp_path):
     command = [sys.executable, str(ROOT / "scripts" / "probe_epuck.py")]
     done = subprocess.run(
         [*command, "--oracle-episodes", "3", "--episodes", "2", "--starts", "2", "--grid", "2x2",
-         "--leaves", "4", "--memory", "none,both", "--summary", str(tmp_path / "probe.json")],
+         "--leaves", "4", "--memory", "none,both", "--labels", "oracle,fitted-q",
+         "--summary", str(tmp_path / "probe.json")],
         capture_output=True, text=True, timeout=300, check=True, cwd=ROOT,
     )  # fmt: skip
     summary = json.loads((tmp_path / "probe.json").read_text())
-    assert [(r["memory"], r["splits"]) for r in summary["results"]] == [
-        ("none", "binary"), ("none", "multiway"), ("both", "binary"), ("both", "multiway"),
+    assert [(r["memory"], r["labels"], r["splits"]) for r in summary["results"]] == [
+        ("none", "oracle", "binary"), ("none", "oracle", "multiway"), ("none", "fitted-q", "multiway"),
+        ("both", "oracle", "binary"), ("both", "oracle", "multiway"), ("both", "fitted-q", "multiway"),
     ]  # fmt: skip
     assert summary["starts"] == 2 and all(0 <= r["success_rate"] <= 1 for r in summary["results"])
-    assert "memory both     multiway" in done.stdout
+    assert "memory both     oracle   multiway" in done.stdout
+    assert "memory both     fitted-q multiway" in done.stdout
     bad = subprocess.run(
         [*command, "--grid", "8by6"], capture_output=True, text=True, timeout=60, cwd=ROOT
     )
