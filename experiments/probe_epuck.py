@@ -220,20 +220,18 @@ class FittedQ:
     """The learner's own fit (:func:`learner.fitted.fit`: fitted Q iteration, multiway splits)
     on the gathered decisions, from their rewards alone: the oracle labels nothing."""
 
-    def __init__(self, max_leaves: int, tests: tuple, n_actions: int, iterations: int = 40):
+    def __init__(self, max_leaves: int, tests: tuple, n_actions: int, lam: float = 0.0,
+                 iterations: int = 40):
         self.max_leaves, self.tests, self.n_actions = max_leaves, tests, n_actions
-        self.iterations = iterations
+        self.lam, self.iterations = lam, iterations
 
     def fit(self, experience: Experience, columns: np.ndarray) -> FittedQ:
-        readable = Experience(len(columns), len(experience))
-        for name in ("actions", "rewards", "terminated"):
-            setattr(readable, name, getattr(experience, name))
-        readable.rows, readable.next_rows = experience.rows[:, columns], experience.next_rows[:, columns]
+        readable = experience.select(columns)
         self.tests = tuple(self.tests[c] for c in columns)
         config = AgentConfig(**EPUCK_AGENT_DEFAULTS)
         self.tree, self.q_table = fit(
             readable, self.tests, self.n_actions, config.discount, self.max_leaves,
-            config.fitted_min_items, self.iterations,
+            config.fitted_min_items, self.iterations, lam=self.lam,
         )
         self.n_leaves = self.tree.n_leaves
         return self
@@ -301,6 +299,13 @@ def main(argv=None) -> list[dict]:
         "labels nothing) (default: oracle)",
     )
     parser.add_argument(
+        "--fitted-lambda",
+        type=float,
+        default=0.0,
+        help="lambda of fitted-q's lambda-return targets (AgentConfig.fitted_lambda; default: 0, "
+        "one-step targets)",
+    )
+    parser.add_argument(
         "--leaves",
         type=lambda t: parse_list(t, kind=int),
         default=[200, 800],
@@ -320,8 +325,15 @@ def main(argv=None) -> list[dict]:
         columns, rows = (int(n) for n in args.grid.lower().split("x"))
     except ValueError:
         runkit.refuse(f"--grid must be COLUMNSxROWS such as 8x6, got {args.grid!r}")
-    if min(args.episodes, args.starts, columns, rows, *args.leaves) < 1 or not 0 <= args.oracle_share <= 1:
-        runkit.refuse("--episodes, --starts, --grid and --leaves must be >= 1, --oracle-share in [0, 1]")
+    if (
+        min(args.episodes, args.starts, columns, rows, *args.leaves) < 1
+        or not 0 <= args.oracle_share <= 1
+        or not 0 <= args.fitted_lambda <= 1
+    ):
+        runkit.refuse(
+            "--episodes, --starts, --grid and --leaves must be >= 1, --oracle-share and "
+            "--fitted-lambda in [0, 1]"
+        )
     task = EpuckTask()
     env = task.make_env()
     oracle, state_of = obtain_oracle(args, task)
@@ -343,7 +355,9 @@ def main(argv=None) -> list[dict]:
         for labels_, splits in fits:
             for leaves in args.leaves:
                 if labels_ == "fitted-q":
-                    model = FittedQ(leaves, tests, env.action_space.n).fit(experience, readable)
+                    model = FittedQ(leaves, tests, env.action_space.n, args.fitted_lambda).fit(
+                        experience, readable
+                    )
                 elif splits == "binary":
                     model = BinaryTree(leaves, args.seed).fit(data[:, readable], labels)
                 else:
@@ -375,6 +389,7 @@ def main(argv=None) -> list[dict]:
                 "episodes": args.episodes,
                 "decisions": int(len(data)),
                 "oracle_share": args.oracle_share,
+                "fitted_lambda": args.fitted_lambda,
                 "seed": args.seed,
                 "eval_seed": args.eval_seed,
                 "starts": args.starts,

@@ -539,6 +539,7 @@ class SaccadeTreeAgent:
             self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
             config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
             previous=(self.tree_, self.q_table_) if self.tree_.n_leaves > 1 else None,
+            lam=config.fitted_lambda,
         )
         self.visits_ = Counter()  # the new tree's leaves: reached from here on
         self._end_phase(TREE_UPDATE, stats, callback, n_splits=self.tree_.n_leaves - 1,

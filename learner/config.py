@@ -117,6 +117,8 @@ class AgentConfig:
     """``fitted-q``: a test value read by fewer of a leaf's decisions joins the commonest value's child."""
     fitted_iterations: int = 10
     """``fitted-q``: rounds of targets and regrown trees per fit (warm-started from the last fit)."""
+    fitted_lambda: float = 0.0
+    """``fitted-q``: the lambda of the targets' lambda-returns (Q(lambda)); 0: one-step targets."""
     fitted_experience: int = 100_000
     """``fitted-q``: decisions kept, the newest (394 bytes each for the 97 tests of the
     e-puck's grid and memory: 39 MB at 100 000)."""
@@ -238,6 +240,8 @@ class AgentConfig:
                 "root: use it with saccade_frame='image', binary_splits=False, "
                 "root_on_previous_action=False"
             )
+        if not 0 <= self.fitted_lambda <= 1:
+            raise ValueError(f"fitted_lambda must be in [0, 1], got {self.fitted_lambda!r}")
         grid = tuple(self.fitted_grid)
         if len(grid) != 2 or any(isinstance(n, bool) or int(n) != n or n < 1 for n in grid):
             raise ValueError(f"fitted_grid must be (columns, rows), each >= 1, got {self.fitted_grid!r}")

@@ -12,7 +12,10 @@ regrown from all of it by fitted Q iteration (Ernst, Geurts and Wehenkel 2005, w
 Saccade-Tree's multiway splits):
 
 1. targets ``y_t = r_{t+1} + gamma max_a Q(s_{t+1}, a)`` (eq. 3's target, ``r_{t+1}``
-   alone at a terminal step), with the previous fit's tree and Q (0 at first);
+   alone at a terminal step), with the previous round's tree and Q (0 at first); with
+   ``fitted_lambda`` above 0 the lambda-return instead (Peng and Williams' Q(lambda)),
+   ``y_t = r_{t+1} + gamma ((1 - lambda) max_a Q(s_{t+1}, a) + lambda y_{t+1})`` within an
+   episode, which leans less on the values of aliased next states;
 2. a tree grown best first, to ``fitted_leaves`` leaves: a leaf is split on the test whose
    children explain most of the squared error of the targets, each action's items about
    their own mean (eq. 6's variance reduction, summed over the actions); a value with
@@ -68,6 +71,7 @@ class Experience:
         self.actions = np.zeros(0, dtype=np.int8)
         self.rewards = np.zeros(0, dtype=np.float32)
         self.terminated = np.zeros(0, dtype=bool)
+        self.last = np.zeros(0, dtype=bool)  # the episode's last decision (terminated or cut)
 
     def add(self, rows, actions, rewards, terminated: bool) -> None:
         """One episode: ``rows`` are the tests' values at its ``T`` decisions and, unless it
@@ -79,21 +83,29 @@ class Experience:
         if len(rows) != steps + (not terminated):
             raise ValueError(f"{steps} decisions need {steps + (not terminated)} rows, got {len(rows)}")
         after = rows[1:] if not terminated else np.vstack([rows[1:], rows[-1:]])
-        ended = np.zeros(steps, dtype=bool)
-        ended[-1] = terminated
+        ended, last = np.zeros(steps, dtype=bool), np.zeros(steps, dtype=bool)
+        ended[-1], last[-1] = terminated, True
         self.rows = np.vstack([self.rows, rows[:steps]])[-self.capacity:]
         self.next_rows = np.vstack([self.next_rows, after])[-self.capacity:]
         self.actions = np.concatenate([self.actions, np.asarray(actions, np.int8)])[-self.capacity:]
         self.rewards = np.concatenate([self.rewards, np.asarray(rewards, np.float32)])[-self.capacity:]
         self.terminated = np.concatenate([self.terminated, ended])[-self.capacity:]
+        self.last = np.concatenate([self.last, last])[-self.capacity:]
+
+    def select(self, columns) -> Experience:
+        """The same decisions with only the tests ``columns`` (indices into the rows)."""
+        chosen = Experience(len(columns), self.capacity)
+        for name in _FIELDS:
+            setattr(chosen, name, getattr(self, name))
+        chosen.rows, chosen.next_rows = self.rows[:, columns], self.next_rows[:, columns]
+        return chosen
 
     def __len__(self) -> int:
         return len(self.actions)
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.rows, self.next_rows, self.actions, self.rewards,
-                                      self.terminated))
+        return sum(getattr(self, name).nbytes for name in _FIELDS)
 
     def to_dict(self) -> dict:
         return {"n_tests": self.n_tests, "capacity": self.capacity,
@@ -110,7 +122,7 @@ class Experience:
 
 
 _FIELDS = {"rows": np.int16, "next_rows": np.int16, "actions": np.int8, "rewards": np.float32,
-           "terminated": bool}
+           "terminated": bool, "last": bool}
 
 
 @dataclass
@@ -220,21 +232,36 @@ def route(nodes: list[_Node], values: np.ndarray) -> np.ndarray:
     return reached
 
 
-def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, max_leaves: int,
-        min_items: int, iterations: int, previous: tuple | None = None):
-    """Fitted Q iteration on ``experience``: ``(tree, q_table)`` after ``iterations`` rounds of
-    targets and regrown trees. ``previous`` is the last fit's ``(tree, q_table)``, whose values
-    give the first targets (a warm start); without it they are the rewards alone."""
-    grower = _Grower(experience.rows, experience.actions, n_actions, max_leaves, min_items)
-    bootstrap = discount * (~experience.terminated)
+def targets(experience: Experience, next_values: np.ndarray, discount: float,
+            lam: float = 0.0) -> np.ndarray:
+    """Each decision's target: ``r + gamma V(s')`` (``r`` at a terminal step), or with ``lam``
+    above 0 the lambda-return, computed back from each episode's last decision (which
+    bootstraps on ``V(s')`` alone unless it ended the episode)."""
     rewards = experience.rewards.astype(np.float64)
+    one_step = rewards + discount * (~experience.terminated) * next_values
+    if lam == 0:
+        return one_step
+    found = one_step.copy()
+    for t in range(len(found) - 2, -1, -1):
+        if not experience.last[t]:
+            found[t] = rewards[t] + discount * ((1 - lam) * next_values[t] + lam * found[t + 1])
+    return found
+
+
+def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, max_leaves: int,
+        min_items: int, iterations: int, previous: tuple | None = None, lam: float = 0.0):
+    """Fitted Q iteration on ``experience``: ``(tree, q_table)`` after ``iterations`` rounds of
+    targets (:func:`targets`, with ``lam``) and regrown trees. ``previous`` is the last fit's
+    ``(tree, q_table)``, whose values give the first targets (a warm start); without it they
+    are the rewards alone."""
+    grower = _Grower(experience.rows, experience.actions, n_actions, max_leaves, min_items)
     if previous is None:
         next_values = np.zeros(len(experience))
     else:
         tree, q_table = previous
         next_values = np.array([q_table.value(leaf) for leaf in leaves_of(tree, tests, experience.next_rows)])
     for _ in range(iterations):
-        nodes = grower.grow(rewards + bootstrap * next_values)
+        nodes = grower.grow(targets(experience, next_values, discount, lam))
         leaf_values = np.array([node.q.max() for node in nodes])
         next_values = leaf_values[route(nodes, experience.next_rows)]
     return _to_tree(nodes, tests, n_actions)

@@ -8,7 +8,7 @@ import pytest
 
 from experiments.train_gridworld import GridworldTask
 from learner import AgentConfig, SaccadeTreeAgent
-from learner.fitted import Experience, fit, grid_tests, leaves_of
+from learner.fitted import Experience, fit, grid_tests, leaves_of, targets
 from learner.history import NULL
 from learner.pool import WorkerPool
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
@@ -38,6 +38,20 @@ def test_the_experience_pairs_each_decision_with_the_percept_it_led_to_and_keeps
         assert np.array_equal(getattr(again, name), getattr(experience, name))
     with pytest.raises(ValueError, match="rows"):
         experience.add([[1, 1]], actions=[0], rewards=[0.0], terminated=False)
+
+
+def test_lambda_returns_run_back_through_each_episode_and_bootstrap_where_it_was_cut():
+    experience = Experience(n_tests=1, capacity=10)
+    experience.add([[0], [1], [2]], actions=[0, 0, 0], rewards=[0.0, 0.0, 1.0], terminated=True)
+    experience.add([[3], [4], [5]], actions=[1, 1], rewards=[0.0, 0.0], terminated=False)
+    values = np.array([0.0, 0.0, 0.0, 0.4, 0.8])  # V(s') of each decision
+    gamma = 0.5
+    assert targets(experience, values, gamma).tolist() == pytest.approx([0, 0, 1, 0.2, 0.4])
+    assert targets(experience, values, gamma, lam=1.0).tolist() == pytest.approx(
+        [0.25, 0.5, 1, 0.2, 0.4]
+    )  # the first episode's return; the cut one's last decision bootstraps on V(s') alone
+    half = targets(experience, values, gamma, lam=0.5).tolist()
+    assert half == pytest.approx([0.0625, 0.25, 1, 0.5 * (0.5 * 0.4 + 0.5 * 0.4), 0.4])
 
 
 def test_grid_tests_are_the_grid_its_past_percepts_and_the_previous_actions():

@@ -59,7 +59,7 @@ def test_the_command_runs_and_refuses_bad_input(tmp_path):
     command = [sys.executable, str(ROOT / "scripts" / "probe_epuck.py")]
     done = subprocess.run(
         [*command, "--oracle-episodes", "3", "--episodes", "2", "--starts", "2", "--grid", "2x2",
-         "--leaves", "4", "--memory", "none,both", "--labels", "oracle,fitted-q",
+         "--leaves", "4", "--memory", "none,both", "--labels", "oracle,fitted-q", "--fitted-lambda", "0.8",
          "--summary", str(tmp_path / "probe.json")],
         capture_output=True, text=True, timeout=300, check=True, cwd=ROOT,
     )  # fmt: skip
@@ -75,3 +75,7 @@ def test_the_command_runs_and_refuses_bad_input(tmp_path):
         [*command, "--grid", "8by6"], capture_output=True, text=True, timeout=60, cwd=ROOT
     )
     assert bad.returncode == 2 and "--grid" in bad.stderr
+    bad = subprocess.run(
+        [*command, "--fitted-lambda", "1.5"], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert bad.returncode == 2 and "--fitted-lambda" in bad.stderr
