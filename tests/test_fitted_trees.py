@@ -151,3 +151,22 @@ def test_fitted_settings_are_checked():
         AgentConfig(fitted_grid=(3,))
     with pytest.raises(ValueError, match="fitted_leaves"):
         AgentConfig(fitted_leaves=0)
+
+
+def test_a_fitted_tree_never_reads_the_pose_while_it_learns():
+    """The e-puck's true pose is in ``info`` (for the audit's report); replacing it by noise
+    while a fitted tree learns changes nothing of what is learned."""
+    from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
+    from tests.test_audit_epuck import NoisyPose
+
+    settings = {
+        **EPUCK_AGENT_DEFAULTS, "max_episodes": 3, "max_iterations": 2, "codebook_images": 10,
+        "seed": 4, "tree_fitting": "fitted-q", "root_on_previous_action": False,
+        "n_past_candidates": 1, "fitted_grid": (3, 2), "fitted_min_items": 2, "fitted_lambda": 0.8,
+    }  # fmt: skip
+    task = EpuckTask(max_episode_steps=12)
+    true = SaccadeTreeAgent(**settings).learn(task.make_env())
+    noisy = SaccadeTreeAgent(**settings).learn(NoisyPose(task.make_env(), 0))
+    assert true.tree_.n_leaves > 1
+    assert noisy.to_dict()["tree"] == true.to_dict()["tree"]
+    assert noisy.to_dict()["q_table"] == true.to_dict()["q_table"]
