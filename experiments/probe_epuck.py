@@ -39,33 +39,11 @@ from experiments.audit_epuck import add_oracle_arguments, check_oracle_arguments
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
 from experiments.epuck_baselines import fixed_foa_words
 from learner.config import AgentConfig
-from learner.fitted import Experience, fit, leaves_of
-from learner.foa import valid_centre_ranges
-from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
+from learner.fitted import Experience, fit, grid_points, grid_tests, leaves_of
 
 MEMORIES = ("none", "action", "percept", "both")
 SPLITS = ("binary", "multiway")
 LABELS = ("oracle", "fitted-q")
-
-
-def grid_tests(foas: list) -> tuple:
-    """The learner's tests that read a feature row's columns, in order: the saccades to
-    ``foas``, the same FOAs of the previous percept, the previous action."""
-    return (
-        *(SaccadeTest(x, y) for x, y in foas),
-        *(PastSaccadeTest(x, y, 1) for x, y in foas),
-        HistoryTest(1, "action"),
-    )
-
-
-def grid_foas(width: int, height: int, radius: int, columns: int, rows: int) -> list:
-    """``columns x rows`` FOA centres spread evenly over the centres a FOA fits at."""
-    xs, ys = valid_centre_ranges(width, height, radius)
-    return [
-        (int(x), int(y))
-        for y in np.linspace(ys.start, ys.stop - 1, rows).round()
-        for x in np.linspace(xs.start, xs.stop - 1, columns).round()
-    ]
 
 
 class Features:
@@ -237,7 +215,7 @@ class FittedQ:
         return self
 
     def predict_one(self, row) -> int:
-        return self.q_table.greedy(leaves_of(self.tree, self.tests, np.asarray([row]))[0])
+        return self.q_table.greedy(int(leaves_of(self.tree, self.tests, np.asarray([row]))[0]))
 
 
 class TreePolicy:
@@ -338,7 +316,7 @@ def main(argv=None) -> list[dict]:
     env = task.make_env()
     oracle, state_of = obtain_oracle(args, task)
     height, width = env.observation_space["image"].shape[:2]
-    foas = grid_foas(width, height, EPUCK_AGENT_DEFAULTS["radius"], columns, rows)
+    foas = grid_points(width, height, EPUCK_AGENT_DEFAULTS["radius"], columns, rows)
     features = Features(fixed_foa_words(env, foas, args.seed), len(foas), env.action_space.n)
     started = time.perf_counter()
     data, labels, experience = gather(
@@ -347,7 +325,7 @@ def main(argv=None) -> list[dict]:
     gathered = time.perf_counter() - started
     print(f"gathered {len(data)} decisions from {args.episodes} episodes in {gathered:.0f} s")
     results = []
-    tests = grid_tests(foas)
+    tests = grid_tests(foas, past_lags=1, action_lags=1)  # the columns of Features.row, in order
     fits = [(labels_, splits) for labels_ in args.labels
             for splits in (args.splits if labels_ == "oracle" else ["multiway"])]
     for memory in args.memory:

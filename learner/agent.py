@@ -46,7 +46,7 @@ from learner.events import (
     PhaseEvent,
     StepEvent,
 )
-from learner.fitted import Experience, fit, grid_tests
+from learner.fitted import Experience, fit, grid_points, grid_tests
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
 from learner.jsonable import write_atomically
@@ -447,9 +447,9 @@ class SaccadeTreeAgent:
         )
         self._history = History(self.history_length())
         self.fitted_tests_ = ()
-        if config.tree_fitting == "fitted-q":
+        if self.fitted:
             self.fitted_tests_ = grid_tests(
-                width, height, config.radius, tuple(config.fitted_grid),
+                grid_points(width, height, config.radius, *config.fitted_grid),
                 config.past_lags if config.n_past_candidates else 0, config.history_depth,
                 self.candidates_.sensors,
             )
@@ -525,9 +525,13 @@ class SaccadeTreeAgent:
             self.settle_rounds_ += 1
             # Q-learning is off-policy: settling explores with settle_epsilon so that rarely
             # chosen actions of every state get their values too (docs/algorithm.md, 'Learning').
-            _, stats = self._run_phase(env, POLICY, callback, epsilon=config.settle_epsilon)
+            self._policy_phase(env, callback, evaluate, epsilon=config.settle_epsilon)
         else:
-            _, stats = self._run_phase(env, POLICY, callback)
+            self._policy_phase(env, callback, evaluate)
+
+    def _policy_phase(self, env, callback: CallbackList, evaluate=None, epsilon=None) -> None:
+        """Table I's policy phase (lines 15-20), then ``evaluate`` if given."""
+        _, stats = self._run_phase(env, POLICY, callback, epsilon=epsilon)
         greedy = None if evaluate is None else float(evaluate(self))
         self._end_phase(POLICY, stats, callback, greedy_success=greedy)
 
@@ -538,16 +542,13 @@ class SaccadeTreeAgent:
         self.tree_, self.q_table_ = fit(
             self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
             config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
-            previous=(self.tree_, self.q_table_) if self.tree_.n_leaves > 1 else None,
-            lam=config.fitted_lambda,
+            previous=(self.tree_, self.q_table_), lam=config.fitted_lambda,
         )
         self.visits_ = Counter()  # the new tree's leaves: reached from here on
         self._end_phase(TREE_UPDATE, stats, callback, n_splits=self.tree_.n_leaves - 1,
                         memory_items=len(self.experience_))
         callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
-        _, stats = self._run_phase(env, POLICY, callback)
-        greedy = None if evaluate is None else float(evaluate(self))
-        self._end_phase(POLICY, stats, callback, greedy_success=greedy)
+        self._policy_phase(env, callback, evaluate)
 
     def _keep(self, memories: dict[int, LeafMemory]) -> dict[int, LeafMemory]:
         """The kept memory (``kept_items``): this phase's items added to each leaf's, the
@@ -652,7 +653,8 @@ class SaccadeTreeAgent:
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
             if self.fitted:
                 rows.append([test.read(percept) for test in self.fitted_tests_])
-            if kind == TREE_UPDATE:
+            gathering = kind == TREE_UPDATE and not self.fitted  # fitted-q keeps rows instead
+            if gathering:
                 leaf = self.tree_.nodes[state]
                 values = [test.read(percept) for test in leaf.candidates]
             reward, terminated, truncated, info, next_percept, next_traversal = self._advance(
@@ -666,14 +668,11 @@ class SaccadeTreeAgent:
                 rewards.append(reward)
             if kind == POLICY and not self.fitted:
                 delta = self._q_update(state, action, reward, next_state, terminated)
-            elif kind == POLICY:
-                delta = self.q_table_.td_error(
-                    state, action, reward, next_state, terminated, config.discount
-                )
             else:
                 delta = self.q_table_.td_error(
                     state, action, reward, next_state, terminated, config.discount
                 )
+            if gathering:
                 memory = memories.get(state)
                 if memory is None:
                     memory = memories[state] = LeafMemory(leaf.candidates)
@@ -759,7 +758,7 @@ class SaccadeTreeAgent:
         )
 
     def _end_episode(self, record: EpisodeRecord, callback: CallbackList) -> None:
-        if record.transitions is not None and self.experience_ is not None:
+        if record.transitions is not None:  # fitted-q: the episode's decisions
             self.experience_.add(*record.transitions)
         callback.on_episode_end(
             EpisodeEvent(

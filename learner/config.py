@@ -120,8 +120,8 @@ class AgentConfig:
     fitted_lambda: float = 0.0
     """``fitted-q``: the lambda of the targets' lambda-returns (Q(lambda)); 0: one-step targets."""
     fitted_experience: int = 100_000
-    """``fitted-q``: decisions kept, the newest (394 bytes each for the 97 tests of the
-    e-puck's grid and memory: 39 MB at 100 000)."""
+    """``fitted-q``: decisions kept, the newest (395 bytes each for the 97 tests of the
+    e-puck's grid and memory: 40 MB at 100 000)."""
     root_on_previous_action: bool = False
     """Start the tree with the history test "action one step ago" (section III.B) at the
     root, one child per action and NULL, instead of a single leaf (the paper)."""

@@ -30,6 +30,7 @@ learning reads, not what acting reads.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,38 +41,44 @@ from learner.qtable import QTable
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest, SaccadeTree
 
 
-def grid_tests(width: int, height: int, radius: int, grid: tuple, past_lags: int,
-               action_lags: int, sensors: tuple = ()) -> tuple:
-    """The tests a fitted tree may use: saccades to a ``columns x rows`` grid of FOA centres
-    spread evenly over the centres a FOA fits at, the same FOAs ``1..past_lags`` percepts
-    back, the actions ``1..action_lags`` decisions back, then ``sensors``."""
-    columns, rows = grid
+def grid_points(width: int, height: int, radius: int, columns: int, rows: int) -> list:
+    """``columns x rows`` FOA centres spread evenly over the centres a FOA fits at, row by row."""
     xs, ys = valid_centre_ranges(width, height, radius)
-    points = [
+    return [
         (int(x), int(y))
         for y in np.linspace(ys.start, ys.stop - 1, rows).round()
         for x in np.linspace(xs.start, xs.stop - 1, columns).round()
     ]
+
+
+def grid_tests(points: list, past_lags: int, action_lags: int, sensors: tuple = ()) -> tuple:
+    """The tests a fitted tree may use: saccades to the FOA centres ``points`` (a
+    :func:`grid_points` grid), the same FOAs ``1..past_lags`` percepts back, the actions
+    ``1..action_lags`` decisions back, then ``sensors``."""
     now = [SaccadeTest(x, y) for x, y in points]
     past = [PastSaccadeTest(x, y, lag) for lag in range(1, past_lags + 1) for x, y in points]
     actions = [HistoryTest(lag, "action") for lag in range(1, action_lags + 1)]
     return tuple(now + past + actions + list(sensors))
 
 
+_FIELDS = {"rows": np.int16, "next_rows": np.int16, "actions": np.int8, "rewards": np.float32,
+           "terminated": bool, "last": bool}
+
+
 class Experience:
     """The newest ``capacity`` decisions of a learning run: what each test read before and
-    after each decision, the action, the reward and whether the step ended the episode."""
+    after each decision (``rows``, ``next_rows``), the action, the reward, whether the step
+    ended the episode (``terminated``) and whether it was the episode's last (``last``:
+    terminated or cut by a step limit). Episodes are kept as they come and joined into
+    these arrays only when read (once per fit), not copied again at every episode."""
 
     def __init__(self, n_tests: int, capacity: int):
         if int(capacity) != capacity or capacity < 1:
             raise ValueError(f"the experience must hold at least one decision, got {capacity!r}")
         self.n_tests, self.capacity = int(n_tests), int(capacity)
-        self.rows = np.zeros((0, n_tests), dtype=np.int16)
-        self.next_rows = np.zeros((0, n_tests), dtype=np.int16)
-        self.actions = np.zeros(0, dtype=np.int8)
-        self.rewards = np.zeros(0, dtype=np.float32)
-        self.terminated = np.zeros(0, dtype=bool)
-        self.last = np.zeros(0, dtype=bool)  # the episode's last decision (terminated or cut)
+        self._episodes: deque[dict] = deque()  # oldest first, each {field: array}
+        self._size = 0  # decisions in _episodes
+        self._joined: dict | None = None
 
     def add(self, rows, actions, rewards, terminated: bool) -> None:
         """One episode: ``rows`` are the tests' values at its ``T`` decisions and, unless it
@@ -85,44 +92,63 @@ class Experience:
         after = rows[1:] if not terminated else np.vstack([rows[1:], rows[-1:]])
         ended, last = np.zeros(steps, dtype=bool), np.zeros(steps, dtype=bool)
         ended[-1], last[-1] = terminated, True
-        self.rows = np.vstack([self.rows, rows[:steps]])[-self.capacity:]
-        self.next_rows = np.vstack([self.next_rows, after])[-self.capacity:]
-        self.actions = np.concatenate([self.actions, np.asarray(actions, np.int8)])[-self.capacity:]
-        self.rewards = np.concatenate([self.rewards, np.asarray(rewards, np.float32)])[-self.capacity:]
-        self.terminated = np.concatenate([self.terminated, ended])[-self.capacity:]
-        self.last = np.concatenate([self.last, last])[-self.capacity:]
+        self._append({"rows": rows[:steps], "next_rows": after,
+                      "actions": np.asarray(actions, np.int8),
+                      "rewards": np.asarray(rewards, np.float32), "terminated": ended, "last": last})
+
+    def _append(self, episode: dict) -> None:
+        self._episodes.append(episode)
+        self._size += len(episode["actions"])
+        while self._size - len(self._episodes[0]["actions"]) >= self.capacity:
+            self._size -= len(self._episodes.popleft()["actions"])  # wholly older than the bound
+        self._joined = None
+
+    def _arrays(self) -> dict:
+        if self._joined is None:
+            empty = {"rows": (0, self.n_tests), "next_rows": (0, self.n_tests)}
+            self._joined = {
+                name: np.concatenate(
+                    [episode[name] for episode in self._episodes]
+                    or [np.zeros(empty.get(name, 0), dtype)]
+                )[-self.capacity:]
+                for name, dtype in _FIELDS.items()
+            }
+        return self._joined
+
+    rows = property(lambda self: self._arrays()["rows"])
+    next_rows = property(lambda self: self._arrays()["next_rows"])
+    actions = property(lambda self: self._arrays()["actions"])
+    rewards = property(lambda self: self._arrays()["rewards"])
+    terminated = property(lambda self: self._arrays()["terminated"])
+    last = property(lambda self: self._arrays()["last"])
 
     def select(self, columns) -> Experience:
         """The same decisions with only the tests ``columns`` (indices into the rows)."""
-        chosen = Experience(len(columns), self.capacity)
-        for name in _FIELDS:
-            setattr(chosen, name, getattr(self, name))
-        chosen.rows, chosen.next_rows = self.rows[:, columns], self.next_rows[:, columns]
-        return chosen
+        arrays = dict(self._arrays())
+        arrays["rows"], arrays["next_rows"] = arrays["rows"][:, columns], arrays["next_rows"][:, columns]
+        return Experience._of(len(columns), self.capacity, arrays)
+
+    @classmethod
+    def _of(cls, n_tests: int, capacity: int, arrays: dict) -> Experience:
+        experience = cls(n_tests, capacity)
+        if len(arrays["actions"]):
+            experience._append(arrays)
+        return experience
 
     def __len__(self) -> int:
-        return len(self.actions)
-
-    @property
-    def nbytes(self) -> int:
-        return sum(getattr(self, name).nbytes for name in _FIELDS)
+        return min(self._size, self.capacity)
 
     def to_dict(self) -> dict:
         return {"n_tests": self.n_tests, "capacity": self.capacity,
-                **{name: getattr(self, name).tolist() for name in _FIELDS}}
+                **{name: array.tolist() for name, array in self._arrays().items()}}
 
     @classmethod
     def from_dict(cls, data: dict) -> Experience:
-        experience = cls(int(data["n_tests"]), int(data["capacity"]))
-        for name, dtype in _FIELDS.items():
-            setattr(experience, name, np.asarray(data[name], dtype=dtype))
-        experience.rows = experience.rows.reshape(-1, experience.n_tests)
-        experience.next_rows = experience.next_rows.reshape(-1, experience.n_tests)
-        return experience
-
-
-_FIELDS = {"rows": np.int16, "next_rows": np.int16, "actions": np.int8, "rewards": np.float32,
-           "terminated": bool, "last": bool}
+        n_tests = int(data["n_tests"])
+        arrays = {name: np.asarray(data[name], dtype=dtype) for name, dtype in _FIELDS.items()}
+        for name in ("rows", "next_rows"):
+            arrays[name] = arrays[name].reshape(-1, n_tests)
+        return cls._of(n_tests, int(data["capacity"]), arrays)
 
 
 @dataclass
@@ -213,25 +239,6 @@ class _Grower:
         return float(gains[column]), (column if gains[column] > 0 else -1)
 
 
-def route(nodes: list[_Node], values: np.ndarray) -> np.ndarray:
-    """The leaf (node index) each row of test ``values`` reaches; a value without a child
-    goes to the most-visited one (the first on ties), as :meth:`SaccadeTree.child_key`."""
-    reached = np.zeros(len(values), dtype=np.int64)
-    for index, node in enumerate(nodes):  # parents come before their children
-        if node.children is None:
-            continue
-        here = np.flatnonzero(reached == index)
-        if here.size == 0:
-            continue
-        default = node.children[max(sorted(node.children), key=node.counts.get)]
-        read = values[here, node.column]
-        target = np.full(here.size, default)
-        for value, child in node.children.items():
-            target[read == value] = child
-        reached[here] = target
-    return reached
-
-
 def targets(experience: Experience, next_values: np.ndarray, discount: float,
             lam: float = 0.0) -> np.ndarray:
     """Each decision's target: ``r + gamma V(s')`` (``r`` at a terminal step), or with ``lam``
@@ -255,28 +262,35 @@ def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, m
     ``(tree, q_table)``, whose values give the first targets (a warm start); without it they
     are the rewards alone."""
     grower = _Grower(experience.rows, experience.actions, n_actions, max_leaves, min_items)
-    if previous is None:
-        next_values = np.zeros(len(experience))
-    else:
-        tree, q_table = previous
-        next_values = np.array([q_table.value(leaf) for leaf in leaves_of(tree, tests, experience.next_rows)])
+
+    def next_values(tree: SaccadeTree, q_table: QTable) -> np.ndarray:
+        """``max_a Q(s', a)`` of each decision's next percept, through ``tree``."""
+        worth = np.zeros(max(tree.nodes) + 1)
+        for leaf in tree.leaves():
+            worth[leaf] = q_table.value(leaf)
+        return worth[leaves_of(tree, tests, experience.next_rows)]
+
+    values = np.zeros(len(experience)) if previous is None else next_values(*previous)
     for _ in range(iterations):
-        nodes = grower.grow(targets(experience, next_values, discount, lam))
-        leaf_values = np.array([node.q.max() for node in nodes])
-        next_values = leaf_values[route(nodes, experience.next_rows)]
-    return _to_tree(nodes, tests, n_actions)
+        tree, q_table = _to_tree(grower.grow(targets(experience, values, discount, lam)), tests, n_actions)
+        values = next_values(tree, q_table)
+    return tree, q_table
 
 
-def leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> list[int]:
-    """The leaf of ``tree`` each row of test values reaches (the tree's tests among ``tests``)."""
+def leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> np.ndarray:
+    """The leaf of ``tree`` each row of test values reaches (the tree's tests among ``tests``),
+    edge by edge as :meth:`SaccadeTree.traverse` takes them (:meth:`SaccadeTree.child_key`)."""
     column = {test: index for index, test in enumerate(tests)}
-    leaves = []
-    for row in rows:
-        node = tree.nodes[tree.root]
-        while not node.is_leaf:
-            node = tree.nodes[node.children[tree.child_key(node, int(row[column[node.test]]))]]
-        leaves.append(node.id)
-    return leaves
+    reached = np.full(len(rows), tree.root, dtype=np.int64)
+    for node_id in tree.level_order():  # parents before their children
+        node = tree.nodes[node_id]
+        if node.is_leaf:
+            continue
+        here = np.flatnonzero(reached == node_id)
+        read = rows[here, column[node.test]]
+        for value in np.unique(read):
+            reached[here[read == value]] = node.children[tree.child_key(node, int(value))]
+    return reached
 
 
 def _to_tree(nodes: list[_Node], tests: tuple, n_actions: int) -> tuple[SaccadeTree, QTable]:

@@ -8,7 +8,7 @@ import pytest
 
 from experiments.train_gridworld import GridworldTask
 from learner import AgentConfig, SaccadeTreeAgent
-from learner.fitted import Experience, fit, grid_tests, leaves_of, targets
+from learner.fitted import Experience, fit, grid_points, grid_tests, leaves_of, targets
 from learner.history import NULL
 from learner.pool import WorkerPool
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
@@ -55,7 +55,7 @@ def test_lambda_returns_run_back_through_each_episode_and_bootstrap_where_it_was
 
 
 def test_grid_tests_are_the_grid_its_past_percepts_and_the_previous_actions():
-    tests = grid_tests(64, 48, 5, (2, 2), past_lags=1, action_lags=1)
+    tests = grid_tests(grid_points(64, 48, 5, 2, 2), past_lags=1, action_lags=1)
     assert tests[:4] == (SaccadeTest(5, 5), SaccadeTest(58, 5), SaccadeTest(5, 42), SaccadeTest(58, 42))
     assert tests[4:8] == tuple(PastSaccadeTest(t.x, t.y, 1) for t in tests[:4])
     assert tests[8:] == (HistoryTest(1, "action"),)
@@ -85,7 +85,7 @@ def test_a_fit_splits_on_the_test_that_tells_the_action_and_routes_as_the_tree_t
     assert q_table.row(root.children[0])[0] == pytest.approx(1.0)  # the mean target, terminal
     leaves = leaves_of(tree, tests, np.array([[0, 0], [0, 1], [1, 2], [2, NULL]]))
     commonest = max(root.children, key=root.visits.get)
-    assert leaves == [root.children[0], root.children[1], root.children[commonest], root.children[commonest]]
+    assert leaves.tolist() == [root.children[0], root.children[1], root.children[commonest], root.children[commonest]]
 
 
 def test_targets_bootstrap_through_the_regrown_tree():

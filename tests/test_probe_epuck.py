@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.probe_epuck import BinaryTree, Features, MultiwayTree, grid_foas, grid_tests
+from experiments.probe_epuck import BinaryTree, Features, MultiwayTree
+from learner.fitted import grid_points, grid_tests
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -42,17 +43,17 @@ def test_features_hold_the_previous_decision_as_asked():
 
 
 def test_grid_foas_fit_the_image():
-    foas = grid_foas(320, 240, 20, 8, 6)
+    foas = grid_points(320, 240, 20, 8, 6)
     assert len(foas) == 48 and foas[0] == (20, 20) and foas[-1] == (299, 219)
 
 
 def test_the_learner_s_tests_read_the_feature_row_s_columns_in_order():
     foas = [(20, 20), (40, 20)]
-    assert grid_tests(foas) == (
+    assert grid_tests(foas, past_lags=1, action_lags=1) == (
         SaccadeTest(20, 20), SaccadeTest(40, 20), PastSaccadeTest(20, 20, 1), PastSaccadeTest(40, 20, 1),
         HistoryTest(1, "action"),
     )  # fmt: skip
-    assert len(grid_tests(foas)) == 2 * len(foas) + 1  # Features.row: now, previous image, action
+    assert len(grid_tests(foas, past_lags=1, action_lags=1)) == 2 * len(foas) + 1  # Features.row: now, previous image, action
 
 
 def test_the_command_runs_and_refuses_bad_input(tmp_path):
