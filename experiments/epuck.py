@@ -19,26 +19,34 @@ from learner.parallel import greedy_rollouts
 from sim.arena import WALL_STYLES
 from sim.epuck import TURN_LEFT, TURN_RIGHT
 
-#: The e-puck's settings where they differ from the gridworld's (docs/epuck.md explains them).
+#: The e-puck's settings where they differ from the gridworld's (docs/epuck.md, 'Training',
+#: explains them): fitted trees on colour words (ladder row BL). The incremental tree's own
+#: settings (q, the split test, settling) stay those its rows were measured with, for runs
+#: with ``tree_fitting="incremental"``.
 EPUCK_AGENT_DEFAULTS = {
     "extractor": "colour",
     "radius": 20,
-    "n_candidates": 16,
     "n_codewords": 8,
     "history_depth": 1,
+    "n_past_candidates": 8,
     "max_episodes": 200,
     "max_iterations": 20,
-    "learning_rate": 0.3,
     "discount": 0.95,
     "epsilon": 0.2,
+    "update_epsilon": 0.5,
+    "tree_fitting": "fitted-q",
+    "fitted_leaves": 1000,
+    "fitted_lambda": 0.8,
+    "codebook_images": 60,
+    # used by tree_fitting="incremental" only
+    "n_candidates": 16,
+    "learning_rate": 0.3,
     "mem_threshold": 20,
     "aliasing_threshold": 0.01,
     "max_p_value": 0.001,
     "split_by_significance": True,
-    "root_on_previous_action": True,
     "settle_tolerance": 0.05,
     "max_settle_phases": 3,
-    "codebook_images": 60,
 }
 
 

@@ -238,7 +238,8 @@ class AgentConfig:
             raise ValueError(
                 "tree_fitting='fitted-q' grows multiway splits on image-locked FOAs from a single "
                 "root: use it with saccade_frame='image', binary_splits=False, "
-                "root_on_previous_action=False"
+                "root_on_previous_action=False, or set tree_fitting='incremental' "
+                "(--tree-fitting incremental)"
             )
         if not 0 <= self.fitted_lambda <= 1:
             raise ValueError(f"fitted_lambda must be in [0, 1], got {self.fitted_lambda!r}")
