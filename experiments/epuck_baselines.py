@@ -110,7 +110,7 @@ def fixed_foa_words(env, foas, seed: int, extractor: str | None = None):
     extractor = FoaExtractor(codebook, config.radius, config.extractor, cache_size=0)
 
     def state_of(observation, info):
-        words = tuple(extractor.word(observation["image"], x, y) for x, y in foas)
+        words = tuple(extractor.words(observation["image"], foas))
         state_of.read += len(words)
         state_of.empty += words.count(codebook.empty)
         return words

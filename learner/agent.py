@@ -446,12 +446,12 @@ class SaccadeTreeAgent:
             past_lags=config.past_lags,
         )
         self._history = History(self.history_length())
-        self.fitted_tests_ = ()
+        self.fitted_points_, self.fitted_tests_ = [], ()
         if self.fitted:
+            self.fitted_points_ = grid_points(width, height, config.radius, *config.fitted_grid)
             self.fitted_tests_ = grid_tests(
-                grid_points(width, height, config.radius, *config.fitted_grid),
-                config.past_lags if config.n_past_candidates else 0, config.history_depth,
-                self.candidates_.sensors,
+                self.fitted_points_, config.past_lags if config.n_past_candidates else 0,
+                config.history_depth, self.candidates_.sensors,
             )
 
     @property
@@ -468,6 +468,11 @@ class SaccadeTreeAgent:
         """Decisions a :class:`learner.history.History` must remember for this config's tests."""
         config = self.config
         return max(config.history_depth, config.past_lags if config.n_past_candidates else 0)
+
+    def _grid_row(self, percept: Percept) -> list[int]:
+        """What each of a fitted tree's tests reads in ``percept`` (the grid's words in a batch)."""
+        percept.read_all(self.fitted_points_)
+        return [test.read(percept) for test in self.fitted_tests_]
 
     def _draw_candidates(self, leaf: int) -> tuple:
         if self.fitted:  # a fitted tree's tests are the grid's, read into the experience
@@ -652,7 +657,7 @@ class SaccadeTreeAgent:
             state = traversal.leaf
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
             if self.fitted:
-                rows.append([test.read(percept) for test in self.fitted_tests_])
+                rows.append(self._grid_row(percept))
             gathering = kind == TREE_UPDATE and not self.fitted  # fitted-q keeps rows instead
             if gathering:
                 leaf = self.tree_.nodes[state]
@@ -691,7 +696,7 @@ class SaccadeTreeAgent:
                 break
             percept, traversal = next_percept, next_traversal
         if self.fitted and not terminated:  # the percept the last decision led to
-            rows.append([test.read(next_percept) for test in self.fitted_tests_])
+            rows.append(self._grid_row(next_percept))
         discounted = 0.0  # the returns that followed each item, from the episode's end back
         for memory, index, item_reward in reversed(items):
             discounted = item_reward + config.discount * discounted

@@ -62,23 +62,31 @@ def gradient_features(lightness: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.array([*histogram, magnitude.mean()], dtype=np.float32)
 
 
-def disc_mean_and_spread(lab_crop: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """``(mean L*, mean a*, mean b*, std L*)`` over the ``mask`` pixels of an 8-bit L*a*b* crop.
+def disc_means_and_spreads(lab_crops: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``(mean L*, mean a*, mean b*, std L*)`` over the ``mask`` pixels of each 8-bit L*a*b*
+    crop of ``lab_crops`` (``n x (2r+1) x (2r+1) x 3``), one row each.
 
     The same float32 numbers as ``lab = lab_crop[mask].astype(np.float32)`` followed by
-    ``lab.mean(axis=0)`` and ``lab[:, 0].std()``, in a third of the time (docs/performance.md,
-    'Profile'): the sums of 8-bit values are exact in float64 (a dot product with the mask),
-    divided as numpy's mean divides them (in float64, then rounded to float32), and the
-    spread repeats numpy's ``_var`` step by step (float32 squares, pairwise float32 sum).
+    ``lab.mean(axis=0)`` and ``lab[:, 0].std()`` for each crop, in a fraction of the time
+    (docs/performance.md, 'Profile'): the sums of 8-bit values are exact in float64 whatever
+    their order, divided as numpy's mean divides them (in float64, then rounded to float32),
+    and the spread repeats numpy's ``_var`` step by step (float32 squares, their pairwise
+    float32 sum).
     """
     count = np.intp(np.count_nonzero(mask))
-    sums = mask.ravel().astype(np.float64) @ lab_crop.reshape(-1, 3)
-    mean = (sums / count).astype(np.float32)
-    deviations = lab_crop[:, :, 0][mask].astype(np.float32)
-    deviations -= mean[0]
-    deviations *= deviations
-    spread = np.sqrt(np.float32(float(np.add.reduce(deviations)) / count))
-    return np.array([mean[0], mean[1], mean[2], spread], dtype=np.float32)
+    inside = mask.ravel()
+    sums = inside.astype(np.float64) @ lab_crops.reshape(len(lab_crops), -1, 3)  # n x 3, exact
+    features = np.empty((len(lab_crops), N_FEATURES), dtype=np.float32)
+    features[:, :3] = sums / count
+    lightness = lab_crops[:, :, :, 0].reshape(len(lab_crops), -1)
+    for row, values in zip(features, lightness, strict=True):
+        # one 1-D reduction a crop: numpy sums a 1-D float32 array pairwise, the rows of a
+        # 2-D one in another order, which would move the last bits (and so, rarely, a word)
+        deviations = values[inside].astype(np.float32)
+        deviations -= row[0]
+        deviations *= deviations
+        row[3] = np.sqrt(np.float32(float(np.add.reduce(deviations)) / count))
+    return features
 
 
 def colour_features(
@@ -91,13 +99,41 @@ def colour_features(
     """
     radius = mask.shape[0] // 2
     crop = image[y - radius : y + radius + 1, x - radius : x + radius + 1]
-    if crop.ndim == 2 or crop.shape[2] == 1:
-        crop = cv2.cvtColor(np.ascontiguousarray(crop.reshape(crop.shape[:2])), cv2.COLOR_GRAY2RGB)
-    lab_crop = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)
-    colour = disc_mean_and_spread(lab_crop, mask)
+    return _features(_lab(crop)[None], mask, gradient)[0]
+
+
+def colour_features_at(
+    image: np.ndarray, points, mask: np.ndarray, gradient: bool = False
+) -> np.ndarray:
+    """:func:`colour_features` of the FOAs centred at each of ``points``, one row each, in one
+    batch: the same numbers, from one L*a*b* conversion of the box around all the FOAs (the
+    conversion is per pixel, so a FOA's numbers do not depend on what else is read). The 48
+    FOAs of a fitted tree's grid cost one pass over the image instead of 48 crops'
+    (docs/performance.md, 'Fitted trees')."""
+    radius = mask.shape[0] // 2
+    xs, ys = np.array([p[0] for p in points]), np.array([p[1] for p in points])
+    left, top = int(xs.min()) - radius, int(ys.min()) - radius
+    lab = _lab(image[top : int(ys.max()) + radius + 1, left : int(xs.max()) + radius + 1])
+    side = 2 * radius + 1
+    corners = zip(xs - radius - left, ys - radius - top, strict=True)  # crops' top left in the box
+    crops = np.stack([lab[y : y + side, x : x + side] for x, y in corners])
+    return _features(crops, mask, gradient)
+
+
+def _lab(pixels: np.ndarray) -> np.ndarray:
+    """The 8-bit L*a*b* of an RGB or grey region."""
+    if pixels.ndim == 2 or pixels.shape[2] == 1:
+        grey = np.ascontiguousarray(pixels.reshape(pixels.shape[:2]))
+        pixels = cv2.cvtColor(grey, cv2.COLOR_GRAY2RGB)
+    return cv2.cvtColor(np.ascontiguousarray(pixels), cv2.COLOR_RGB2LAB)
+
+
+def _features(lab_crops: np.ndarray, mask: np.ndarray, gradient: bool) -> np.ndarray:
+    colour = disc_means_and_spreads(lab_crops, mask)
     if not gradient:
         return colour
-    return np.concatenate([colour, gradient_features(np.ascontiguousarray(lab_crop[:, :, 0]), mask)])
+    edges = [gradient_features(np.ascontiguousarray(crop[:, :, 0]), mask) for crop in lab_crops]
+    return np.column_stack([colour, np.asarray(edges, dtype=np.float32)])
 
 
 class ColourCodebook:
@@ -150,6 +186,10 @@ class ColourCodebook:
 
     def features(self, image: np.ndarray, x: int, y: int) -> np.ndarray:
         return colour_features(image, x, y, self.mask, self.gradient)
+
+    def features_at(self, image: np.ndarray, points) -> np.ndarray:
+        """The features of the FOAs centred at ``points``, one row each, in one batch."""
+        return colour_features_at(image, points, self.mask, self.gradient)
 
     def fit(self, images: Iterable[np.ndarray]) -> ColourCodebook:
         """Cluster ``phi`` of discs drawn uniformly over ``images`` into ``n_codewords`` words."""

@@ -166,18 +166,32 @@ class FoaExtractor:
 
     def word(self, image: np.ndarray, x: int, y: int, key: tuple | None = None) -> int:
         """The codeword at the FOA centred at ``(x, y)`` of ``image`` (EMPTY if no keypoint)."""
-        self.words_read += 1
-        word = self._cache.get((key, x, y)) if self.cache_size and key is not None else None
-        if word is not None:
-            self.cache_hits += 1
-        else:
+        return self.words(image, [(x, y)], key)[0]
+
+    def words(self, image: np.ndarray, points, key: tuple | None = None) -> list[int]:
+        """The codewords at the FOAs centred at each of ``points`` of ``image``: the cached
+        ones looked up, the others computed together (colour words in one batch,
+        :func:`learner.colour.colour_features_at`; the same words as one at a time)."""
+        cached = self.cache_size and key is not None
+        found = {}
+        for point in points:
+            word = self._cache.get((key, *point)) if cached else None
+            if word is not None:
+                self.cache_hits += 1
+                found[point] = word
+        missing = [point for point in dict.fromkeys(points) if point not in found]
+        if missing:
             started = time.perf_counter()
-            word = self._compute(image, x, y)
+            computed = self._compute(image, missing)
             self.seconds += time.perf_counter() - started
-            if self.cache_size and key is not None:
-                self._remember((key, x, y), word)
-        self.empty_words += word == self.codebook.empty
-        return word
+            for point, word in zip(missing, computed, strict=True):
+                found[point] = word
+                if cached:
+                    self._remember((key, *point), word)
+        read = [found[point] for point in points]
+        self.words_read += len(read)
+        self.empty_words += read.count(self.codebook.empty)
+        return read
 
     def anchor(
         self, image: np.ndarray, similarity: bool = False, key: tuple | None = None
@@ -226,11 +240,15 @@ class FoaExtractor:
         if len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
 
-    def _compute(self, image: np.ndarray, x: int, y: int) -> int:
+    def _compute(self, image: np.ndarray, points: list) -> list[int]:
         if self.extractor in COLOUR_EXTRACTORS:
-            self.n_extractions += 1
-            self.pixels_processed += self.codebook.mask.size
-            return int(self.codebook.predict(self.codebook.features(image, x, y))[0])
+            self.n_extractions += len(points)
+            self.pixels_processed += self.codebook.mask.size * len(points)
+            return [int(w) for w in self.codebook.predict(self.codebook.features_at(image, points))]
+        return [self._keypoint_word(image, x, y) for x, y in points]
+
+    def _keypoint_word(self, image: np.ndarray, x: int, y: int) -> int:
+        """Eq. 1: the codeword of the FOA's nearest (f1) or strongest (f2) SIFT keypoint."""
         height, width = image.shape[:2]
         reach = self.radius + self.margin
         x0, y0 = max(0, x - reach), max(0, y - reach)

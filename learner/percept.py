@@ -50,9 +50,16 @@ class Percept:
         """The codeword at the FOA centred at ``(x, y)``."""
         word = self._words.get((x, y))
         if word is None:
-            word = self.extractor.word(self.image, x, y, self.key)
-            self._words[(x, y)] = word
+            word = self._words[(x, y)] = self.extractor.word(self.image, x, y, self.key)
         return word
+
+    def read_all(self, points) -> None:
+        """Read the words at every FOA centre of ``points`` now, in one batch
+        (:meth:`learner.foa.FoaExtractor.words`): a fitted tree's grid, read at every decision."""
+        missing = [point for point in points if point not in self._words]
+        if missing:
+            read = self.extractor.words(self.image, missing, self.key)
+            self._words.update(zip(missing, read, strict=True))
 
     def anchor(self, similarity: bool = False) -> Anchor:
         """The image's salient anchor (with its scale and orientation when ``similarity``)."""

@@ -1,10 +1,11 @@
 """Colour words (learner/colour.py): local, never EMPTY, telling colours apart, saved exactly."""
 
+import cv2
 import numpy as np
 import pytest
 
 from learner import AgentConfig, SaccadeTreeAgent
-from learner.colour import ColourCodebook, colour_features, disc_mask
+from learner.colour import ColourCodebook, colour_features, colour_features_at, disc_mask
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 
 COLOURS = [(230, 200, 10), (30, 70, 220), (120, 120, 120), (200, 60, 40)]
@@ -176,3 +177,43 @@ def test_an_agent_with_colour_gradient_words_saves_and_loads_exactly(tmp_path):
     agent.begin_episode()
     loaded.begin_episode()
     assert loaded.decide(observation)[0] == agent.decide(observation)[0]
+
+
+@pytest.mark.parametrize("radius", [5, 20])
+def test_a_batch_of_foas_reads_what_each_foa_reads_alone_bit_for_bit(radius):
+    # colour_features_at converts the box around all the FOAs at once; the words must not
+    # move, so every number must equal the one-FOA reading and numpy's definition of phi
+    rng = np.random.default_rng(radius)
+    mask = disc_mask(radius)
+    for shape in ((90, 120, 3), (90, 120)):
+        image = rng.integers(0, 256, shape, dtype=np.uint8)
+        xs = rng.integers(radius, 120 - radius, 30)
+        ys = rng.integers(radius, 90 - radius, 30)
+        points = [(int(x), int(y)) for x, y in zip(xs, ys, strict=True)]
+        for gradient in (False, True):
+            batch = colour_features_at(image, points, mask, gradient)
+            for row, (x, y) in zip(batch, points, strict=True):
+                assert np.array_equal(row, colour_features(image, x, y, mask, gradient))
+        rgb = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
+        for row, (x, y) in zip(colour_features_at(image, points, mask), points, strict=True):
+            crop = rgb[y - radius : y + radius + 1, x - radius : x + radius + 1]
+            lab = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)
+            lab = lab[mask].astype(np.float32)
+            phi = np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
+            assert np.array_equal(row, phi)
+
+
+def test_words_of_a_batch_are_the_words_one_at_a_time_with_the_same_counts():
+    images = patches()
+    codebook = ColourCodebook(4, 5, seed=0).fit(images)
+    points = [(10, 10), (40, 12), (25, 30), (10, 10), (48, 50)]  # one FOA twice
+    alone, batch = (FoaExtractor(codebook, 5, "colour", cache_size=0) for _ in range(2))
+    for image in images:
+        assert batch.words(image, points) == [alone.word(image, x, y) for x, y in points]
+    assert batch.words_read == alone.words_read == len(points) * len(images)
+    assert batch.n_extractions == len(set(points)) * len(images)  # the repeat computed once
+    assert batch.pixels_processed == batch.n_extractions * (2 * 5 + 1) ** 2  # a FOA's crop
+    cached = FoaExtractor(codebook, 5, "colour")
+    key = cached.image_key(images[0])
+    first = cached.words(images[0], points, key)
+    assert cached.words(images[0], points, key) == first and cached.cache_hits == len(points)
