@@ -13,6 +13,9 @@
   decisions of every phase over the whole ``learn()`` call (codebook fitting
   included) and, separately, over the phases after the first one (the steady
   learning rate, without the codebook and the first phase).
+- The words a fitted tree's learning reads at every decision (the e-puck defaults' 8 x 6
+  grid of colour FOAs, r = 20, on e-puck camera images): one at a time against one batch
+  (:meth:`learner.foa.FoaExtractor.words`), side by side.
 
 Profile one ``learn()`` (cProfile, sorted by own time)::
 
@@ -30,7 +33,7 @@ import time
 
 import numpy as np
 
-from benchmarks import check, row, skipped
+from benchmarks import batch, check, compare, row, skipped
 from benchmarks.memory import PhaseProbe
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
 from experiments.train_gridworld import GridworldTask
@@ -40,6 +43,9 @@ TARGET_RECOGNITION_SECONDS = 120.0
 TARGET_EPUCK_DECISIONS_PER_SECOND = 150.0
 #: Two workers against one in the same run (docs/performance.md, 'Workers').
 TARGET_EPUCK_TWO_WORKER_SPEEDUP = 1.5
+#: A fitted tree's grid words one at a time against one batch (docs/performance.md,
+#: 'Fitted trees').
+TARGET_GRID_BATCH_SPEEDUP = 3.0
 
 
 def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
@@ -63,6 +69,30 @@ def epuck_rates(steps: int, rounds: int) -> dict:
     from benchmarks.env_speed import measure
 
     return measure(steps, rounds, seed=0)
+
+
+def grid_words(n_images: int, rounds: int) -> dict:
+    """Seconds per image to read the e-puck defaults' fitted grid of colour words (cache off)
+    one FOA at a time and in one batch, timed side by side (:func:`benchmarks.compare`)."""
+    from learner import AgentConfig
+    from learner.colour import ColourCodebook
+    from learner.fitted import grid_points
+    from learner.foa import FoaExtractor
+
+    config = AgentConfig(**EPUCK_AGENT_DEFAULTS)
+    env = EpuckTask().make_env()
+    images = [env.reset(seed=seed)[0]["image"] for seed in range(n_images)]
+    env.close()
+    codebook = ColourCodebook(config.n_codewords, config.radius, seed=0).fit(images)
+    extractor = FoaExtractor(codebook, config.radius, config.extractor, cache_size=0)
+    height, width = images[0].shape[:2]
+    points = grid_points(width, height, config.radius, *config.fitted_grid)
+    timings = compare({
+        "one at a time": batch([lambda image=image: [extractor.word(image, x, y) for x, y in points]
+                                for image in images]),
+        "one batch": batch([lambda image=image: extractor.words(image, points) for image in images]),
+    }, rounds)
+    return {"foas": len(points), **timings}
 
 
 def timed_learning(agent, env, pool=None) -> dict:
@@ -205,6 +235,14 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
                             f"< {TARGET_RECOGNITION_SECONDS:.0f}",
                             rec["wall_seconds"] < TARGET_RECOGNITION_SECONDS))
     if epuck_available:
+        grid = grid_words(5 if quick else 20, 3 if quick else 7)
+        data["epuck_grid_words"] = grid
+        speedup = grid["one at a time"]["median"] / grid["one batch"]["median"]
+        for name in ("one at a time", "one batch"):
+            rows.append(row("learning", f"e-puck fitted grid: {grid['foas']} colour words, {name}",
+                            grid[name]["median"] * 1e3, "ms", "a camera image, cache off"))
+        checks.append(check("fitted grid words, one at a time / one batch (same run)", speedup,
+                            f">= {TARGET_GRID_BATCH_SPEEDUP}", speedup >= TARGET_GRID_BATCH_SPEEDUP))
         settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 10,
                     "max_iterations": 1 if quick else 2}
         try:

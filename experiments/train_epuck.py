@@ -1,16 +1,16 @@
 #!/usr/bin/env python
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
-Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults it
-learns on 2 cores, with two worker processes, in about 30 minutes (timings in
-docs/performance.md, 'Workers'), evaluating the greedy policy from 20 validation starts
-after every policy phase, then evaluates the kept and the final model from 200 held-out
-start poses beside a random policy (docs/epuck.md has the results). The run folder holds
-config.json, checkpoint.json (after every iteration), best.json (the best policy phase's
-model so far), model.json (the kept model), final_model.json (the last phase's, where
-it is another), summary.json, tree.png (the tree's top, folded), tree.html (the whole tree to
-explore in a browser), scanpaths.png, learning_curve.png and log.mcap; the summary
-prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
+Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (fitted trees,
+docs/epuck.md, 'Training') it learns on 2 cores, with two worker processes, in about 20
+minutes (timings in docs/performance.md, 'Fitted trees'), evaluating the greedy policy from
+20 validation starts after every policy phase, then evaluates the kept and the final model
+from 200 held-out start poses beside a random policy (docs/epuck.md has the results). The
+run folder holds config.json, checkpoint.json (after every iteration), best.json (the best
+policy phase's model so far), model.json (the kept model), final_model.json (the last
+phase's, where it is another), summary.json, tree.png (the tree's top, folded), tree.html
+(the whole tree to explore in a browser), scanpaths.png, learning_curve.png and log.mcap;
+the summary prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 
     python scripts/train_epuck.py                          # defaults
     python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run

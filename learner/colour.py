@@ -78,14 +78,13 @@ def disc_means_and_spreads(lab_crops: np.ndarray, mask: np.ndarray) -> np.ndarra
     sums = inside.astype(np.float64) @ lab_crops.reshape(len(lab_crops), -1, 3)  # n x 3, exact
     features = np.empty((len(lab_crops), N_FEATURES), dtype=np.float32)
     features[:, :3] = sums / count
-    lightness = lab_crops[:, :, :, 0].reshape(len(lab_crops), -1)
-    for row, values in zip(features, lightness, strict=True):
-        # one 1-D reduction a crop: numpy sums a 1-D float32 array pairwise, the rows of a
-        # 2-D one in another order, which would move the last bits (and so, rarely, a word)
-        deviations = values[inside].astype(np.float32)
-        deviations -= row[0]
-        deviations *= deviations
-        row[3] = np.sqrt(np.float32(float(np.add.reduce(deviations)) / count))
+    deviations = lab_crops[:, :, :, 0].reshape(len(lab_crops), -1)[:, inside].astype(np.float32)
+    deviations -= features[:, :1]
+    deviations *= deviations
+    # one 1-D reduction a crop: numpy sums a 1-D float32 array pairwise, the rows of a 2-D
+    # one in another order, which would move the last bits (and so, rarely, a word)
+    squares = np.array([float(np.add.reduce(row)) for row in deviations])
+    features[:, 3] = np.sqrt((squares / count).astype(np.float32))
     return features
 
 
