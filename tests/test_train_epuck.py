@@ -23,6 +23,7 @@ TINY = [
     "--eval-starts", "2", "--phase-eval-starts", "2", "--codebook-images", "15", "--quiet",
     "--seed", "4",
     # split whenever any TD-error variance shows, so that no run finishes before its last iteration
+    # (read by the incremental tree only: fitted trees, the defaults, run every iteration anyway)
     "--mem-threshold", "2", "--aliasing-threshold", "0",
 ]
 
