@@ -67,8 +67,9 @@ class EpuckTask:
     is then at most about +-7 points wide)."""
     eval_seed: int = 1000
     """Seed of the first held-out start pose (training never uses these seeds)."""
-    phase_eval_starts: int = 20
-    """Start poses of the greedy evaluation after every policy phase (0: none)."""
+    phase_eval_starts: int = 100
+    """Start poses of the greedy evaluation after every policy phase (0: none), by which
+    ``keep_best`` chooses the kept model (100: docs/epuck.md, ladder row BM; 20 before it)."""
     phase_eval_seed: int = 2000
     """Seed of the first of those starts (neither training nor the final evaluation uses them)."""
     keep_best: bool = True

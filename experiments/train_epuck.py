@@ -4,7 +4,7 @@
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (fitted trees,
 docs/epuck.md, 'Training') it learns on 2 cores, with two worker processes, in about 20
 minutes (timings in docs/performance.md, 'Fitted trees'), evaluating the greedy policy from
-20 validation starts after every policy phase, then evaluates the kept and the final model
+100 validation starts after every policy phase, then evaluates the kept and the final model
 from 200 held-out start poses beside a random policy (docs/epuck.md has the results). The
 run folder holds config.json, checkpoint.json (after every iteration), best.json (the best
 policy phase's model so far), model.json (the kept model), final_model.json (the last
