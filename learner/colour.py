@@ -68,7 +68,7 @@ def disc_means_and_spreads(lab_crops: np.ndarray, mask: np.ndarray) -> np.ndarra
 
     The same float32 numbers as ``lab = lab_crop[mask].astype(np.float32)`` followed by
     ``lab.mean(axis=0)`` and ``lab[:, 0].std()`` for each crop, in a fraction of the time
-    (docs/performance.md, 'Profile'): the sums of 8-bit values are exact in float64 whatever
+    (docs/performance.md, 'Profiles and the fix made'): the sums of 8-bit values are exact in float64 whatever
     their order, divided as numpy's mean divides them (in float64, then rounded to float32),
     and the spread repeats numpy's ``_var`` step by step (float32 squares, their pairwise
     float32 sum).
@@ -110,7 +110,7 @@ def colour_features_at(
     FOAs of a fitted tree's grid cost one pass over the image instead of 48 crops'
     (docs/performance.md, 'Fitted trees')."""
     radius = mask.shape[0] // 2
-    xs, ys = np.array([p[0] for p in points]), np.array([p[1] for p in points])
+    xs, ys = np.asarray(points).T
     left, top = int(xs.min()) - radius, int(ys.min()) - radius
     lab = _lab(image[top : int(ys.max()) + radius + 1, left : int(xs.max()) + radius + 1])
     side = 2 * radius + 1
