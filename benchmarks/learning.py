@@ -21,6 +21,7 @@ Profile one ``learn()`` (cProfile, sorted by own time)::
 
     python -m benchmarks.learning --profile gridworld
     python -m benchmarks.learning --profile recognition --top 30
+    python -m benchmarks.learning --profile epuck
 """
 
 from __future__ import annotations
@@ -145,8 +146,14 @@ def recognition_agent(**settings):
     return SaccadeTreeAgent(seed=0, n_candidates=8, n_codewords=5, radius=10, **settings)
 
 
+PROFILED = ("gridworld", "recognition", "epuck")
+
+
 def profile_learning(task: str, top: int = 25) -> str:
-    """cProfile of one ``learn()`` on ``task`` ("gridworld" or "recognition"), sorted by own time."""
+    """cProfile of one ``learn()`` on ``task`` (one of :data:`PROFILED`), sorted by own time.
+
+    "epuck" is the main job's agent (``EPUCK_AGENT_DEFAULTS``, seed 0) for 2 iterations in
+    one process: every part that a worker runs, and the fits, in one profile."""
     from learner import SaccadeTreeAgent
     from sim.recognition import ObjectRecognitionEnv
 
@@ -154,8 +161,11 @@ def profile_learning(task: str, top: int = 25) -> str:
         env, agent = GridworldTask().make_env(), SaccadeTreeAgent(seed=0)
     elif task == "recognition":
         env, agent = ObjectRecognitionEnv(n_objects=100), recognition_agent()
+    elif task == "epuck":
+        env = EpuckTask().make_env()
+        agent = SaccadeTreeAgent(**{**dict(EPUCK_AGENT_DEFAULTS), "max_iterations": 2, "seed": 0})
     else:
-        raise ValueError(f"task must be 'gridworld' or 'recognition', got {task!r}")
+        raise ValueError(f"task must be one of {', '.join(PROFILED)}, got {task!r}")
     profiler = cProfile.Profile()
     started, started_cpu = time.perf_counter(), time.process_time()
     profiler.enable()
@@ -270,7 +280,7 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description="Profile one learn() with cProfile.")
-    parser.add_argument("--profile", choices=("gridworld", "recognition"), required=True)
+    parser.add_argument("--profile", choices=PROFILED, required=True)
     parser.add_argument("--top", type=int, default=25, help="functions to list (default 25)")
     args = parser.parse_args(argv)
     print(profile_learning(args.profile, args.top))

@@ -710,7 +710,14 @@ class SaccadeTreeAgent:
     def _first_percept(self, observation, history: History):
         """An episode's first percept and traversal (the history emptied first)."""
         history.reset()
-        percept = self._percept(observation, history)
+        return self._traverse(self._percept(observation, history))
+
+    def _traverse(self, percept: Percept) -> tuple:
+        """``(percept, its traversal)`` of a learning episode. A fitted tree's learning reads
+        its grid first, in one batch, and the traversal finds its FOAs among those words
+        (the same words as read one at a time)."""
+        if self.fitted:
+            percept.read_all(self.fitted_points_)
         return percept, self.tree_.traverse(percept, count=True)
 
     def _advance(self, env, history: History, percept, state: int, action: int):
@@ -721,10 +728,7 @@ class SaccadeTreeAgent:
         history.push(action, state, percept)
         if terminated:
             return float(reward), terminated, truncated, info, None, None
-        next_percept = self._percept(observation, history)
-        return float(reward), terminated, truncated, info, next_percept, self.tree_.traverse(
-            next_percept, count=True
-        )
+        return float(reward), terminated, truncated, info, *self._traverse(self._percept(observation, history))
 
     def _q_update(self, state, action, reward, next_state, terminated) -> float:
         """Q-learning (eq. 2) with this config's rate and discount; returns ``Delta_t``."""

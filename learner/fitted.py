@@ -30,6 +30,10 @@ learning reads, not what acting reads.
 
 from __future__ import annotations
 
+import base64
+import binascii
+import heapq
+import zlib
 from collections import deque
 from dataclasses import dataclass
 
@@ -139,16 +143,47 @@ class Experience:
         return min(self._size, self.capacity)
 
     def to_dict(self) -> dict:
-        return {"n_tests": self.n_tests, "capacity": self.capacity,
-                **{name: array.tolist() for name, array in self._arrays().items()}}
+        """The decisions as JSON: each array's bytes deflated and in base64 (a checkpoint
+        carries up to 100 000 decisions of 97 tests; as lists of numbers they took seconds
+        to write at every iteration)."""
+        return {"n_tests": self.n_tests, "capacity": self.capacity, "encoding": PACKED,
+                **{name: _pack(array, _FIELDS[name]) for name, array in self._arrays().items()}}
 
     @classmethod
     def from_dict(cls, data: dict) -> Experience:
+        """Read :meth:`to_dict`'s dict, or the lists of numbers that earlier checkpoints hold."""
         n_tests = int(data["n_tests"])
-        arrays = {name: np.asarray(data[name], dtype=dtype) for name, dtype in _FIELDS.items()}
+        if data.get("encoding") == PACKED:
+            arrays = {name: _unpack(data[name], dtype) for name, dtype in _FIELDS.items()}
+        elif "encoding" in data:
+            raise ValueError(f"the experience's encoding is {data['encoding']!r}, not {PACKED!r}")
+        else:
+            arrays = {name: np.asarray(data[name], dtype=dtype) for name, dtype in _FIELDS.items()}
         for name in ("rows", "next_rows"):
             arrays[name] = arrays[name].reshape(-1, n_tests)
+        if len({len(array) for array in arrays.values()}) > 1:
+            raise ValueError("the experience's arrays hold different numbers of decisions")
         return cls._of(n_tests, int(data["capacity"]), arrays)
+
+
+#: How :meth:`Experience.to_dict` writes an array: its little-endian bytes, zlib, base64.
+PACKED = "zlib-base64"
+
+
+def _pack(array: np.ndarray, dtype) -> str:
+    raw = np.ascontiguousarray(array, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()
+    return base64.b64encode(zlib.compress(raw, 1)).decode("ascii")
+
+
+def _unpack(text: str, dtype) -> np.ndarray:
+    try:
+        raw = zlib.decompress(base64.b64decode(text, validate=True))
+    except (zlib.error, binascii.Error, TypeError) as error:
+        raise ValueError(f"an experience array is not {PACKED} ({error})") from error
+    dtype = np.dtype(dtype).newbyteorder("<")
+    if len(raw) % dtype.itemsize:
+        raise ValueError(f"an experience array holds {len(raw)} bytes, not whole {dtype} items")
+    return np.frombuffer(raw, dtype=dtype).astype(np.dtype(dtype).newbyteorder("="))
 
 
 @dataclass
@@ -161,28 +196,36 @@ class _Node:
 
 
 class _Grower:
-    """One regression tree over integer test values (``NULL`` allowed) and per-action targets."""
+    """One regression tree over integer test values (``NULL`` allowed) and per-action targets.
+
+    Every test's (value, action) cell of a decision is found once (``keys``); the children
+    of a split are scored together, one ``bincount`` a child over its decisions' keys (each
+    cell's targets added in the order of the decisions) and the gains of all of them in one
+    set of array operations."""
 
     def __init__(self, values: np.ndarray, actions: np.ndarray, n_actions: int,
                  max_leaves: int, min_items: int):
-        self.values = values.astype(np.int64) - NULL  # NULL -> 0
-        self.n_values = int(self.values.max()) + 1 if values.size else 1
+        values = values.astype(np.int64) - NULL  # NULL -> 0
+        self.values = values
+        self.n_values = int(values.max()) + 1 if values.size else 1
         self.actions, self.n_actions = actions.astype(np.int64), n_actions
         self.max_leaves, self.min_items = max_leaves, min_items
+        self.n_columns = values.shape[1]
+        self.cells = self.n_values * n_actions  # a column's (value, action) cells
+        # each decision's cell in every column's table, the columns' tables side by side
+        self.keys = (values * n_actions + self.actions[:, None]
+                     + np.arange(self.n_columns) * self.cells)
 
     def grow(self, targets: np.ndarray) -> list[_Node]:
         self.targets = targets
-        root = _Node(np.arange(len(targets)), np.zeros(self.n_actions))
-        root.q = self._means(root.items, root.q)
-        nodes, best = [root], {0: self._best(root.items)}
+        everything = np.arange(len(targets))
+        root = _Node(everything, self._means([everything], np.zeros(self.n_actions))[0])
+        nodes = [root]
+        # the leaves that a split would improve, the largest gain first (the first node on ties)
+        splittable = self._splittable([], 0, self._best([everything]))
         leaves = 1
-        while leaves < self.max_leaves:
-            splittable = [(gain, -index) for index, (gain, _) in best.items() if gain > 1e-12]
-            if not splittable:
-                break
-            _, negative = max(splittable)
-            index = -negative
-            _, column = best.pop(index)
+        while leaves < self.max_leaves and splittable:
+            _, index, column = heapq.heappop(splittable)
             node = nodes[index]
             node.column, node.children, node.counts = column, {}, {}
             read = self.values[node.items, column]
@@ -190,53 +233,73 @@ class _Grower:
             kept = observed[counts >= self.min_items]
             default = observed[np.argmax(counts)]  # the commonest value, first on ties
             routed = np.where(np.isin(read, kept), read, default)
-            for value in kept:
-                items = node.items[routed == value]
-                child = _Node(items, self._means(items, node.q))
+            groups = [node.items[routed == value] for value in kept]
+            self._splittable(splittable, len(nodes), self._best(groups))
+            for value, items, q in zip(kept, groups, self._means(groups, node.q), strict=True):
                 node.children[int(value) + NULL] = len(nodes)
                 node.counts[int(value) + NULL] = int(items.size)
-                best[len(nodes)] = self._best(items)
-                nodes.append(child)
+                nodes.append(_Node(items, q))
             leaves += len(kept) - 1
         return nodes
 
-    def _means(self, items: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-        sums = np.bincount(self.actions[items], self.targets[items], self.n_actions)
-        counts = np.bincount(self.actions[items], minlength=self.n_actions)
+    @staticmethod
+    def _splittable(heap: list, first: int, found: list) -> list:
+        """``heap`` with the nodes ``first, first + 1, ...`` whose ``found`` gain is worth a split."""
+        for index, (gain, column) in enumerate(found, start=first):
+            if gain > 1e-12:
+                heapq.heappush(heap, (-gain, index, column))
+        return heap
+
+    def _means(self, groups: list, fallback: np.ndarray) -> np.ndarray:
+        """Each group's mean target per action (``fallback``'s where it has none), a row a group."""
+        items, n_actions = np.concatenate(groups), self.n_actions
+        keys = (np.repeat(np.arange(len(groups)) * n_actions, [group.size for group in groups])
+                + self.actions[items])
+        size = len(groups) * n_actions
+        sums = np.bincount(keys, self.targets[items], size).reshape(-1, n_actions)
+        counts = np.bincount(keys, minlength=size).reshape(-1, n_actions)
         return np.where(counts > 0, sums / np.maximum(counts, 1), fallback)
 
-    def _best(self, items: np.ndarray) -> tuple[float, int]:
-        """The largest decrease of the per-action squared error a split of ``items`` gives, and
-        its column (-1 if none leaves two children of ``min_items`` items)."""
-        if items.size < 2 * self.min_items:
-            return 0.0, -1
-        n_columns = self.values.shape[1]
-        cells = self.n_values * self.n_actions
-        keys = (self.values[items] * self.n_actions + self.actions[items, None]
-                + np.arange(n_columns) * cells).ravel()
+    def _best(self, groups: list) -> list[tuple[float, int]]:
+        """For each group of items: the largest decrease of the per-action squared error a
+        split of it gives, and its column (-1 if none leaves two children of ``min_items``
+        items, or the group is smaller than two such children)."""
+        found = [(0.0, -1)] * len(groups)
+        scored = [index for index, items in enumerate(groups) if items.size >= 2 * self.min_items]
+        if not scored:
+            return found
+        groups = [groups[index] for index in scored]
+        items, k, n_columns = np.concatenate(groups), len(groups), self.n_columns
+        block = n_columns * self.cells
+        keys = np.take(self.keys, items, axis=0).ravel()
         y = np.repeat(self.targets[items], n_columns)
-        shape = (n_columns, self.n_values, self.n_actions)
-        counts = np.bincount(keys, minlength=n_columns * cells).reshape(shape).astype(np.float64)
-        sums = np.bincount(keys, y, n_columns * cells).reshape(shape)
-        per_value = counts.sum(axis=2)  # columns x values
+        bounds = np.cumsum([0] + [group.size * n_columns for group in groups]).tolist()
+        spans = [slice(start, end) for start, end in zip(bounds, bounds[1:], strict=False)]
+        shape = (k, n_columns, self.n_values, self.n_actions)
+        counts = np.stack([np.bincount(keys[span], minlength=block) for span in spans])
+        counts = counts.reshape(shape).astype(np.float64)
+        sums = np.stack([np.bincount(keys[span], y[span], block) for span in spans]).reshape(shape)
+        per_value = counts.sum(axis=3)  # groups x columns x values
         # rare values join the commonest value's child (as at traversal)
-        default = per_value.argmax(axis=1)
+        default = per_value.argmax(axis=2)
         rare = (per_value < self.min_items) & (per_value > 0)
-        rows = np.arange(n_columns)
-        moved_counts = (counts * rare[:, :, None]).sum(axis=1)
-        moved_sums = (sums * rare[:, :, None]).sum(axis=1)
+        moved_counts = (counts * rare[..., None]).sum(axis=2)
+        moved_sums = (sums * rare[..., None]).sum(axis=2)
         counts[rare], sums[rare] = 0.0, 0.0
-        counts[rows, default] += moved_counts
-        sums[rows, default] += moved_sums
+        at = (np.arange(k)[:, None], np.arange(n_columns)[None, :], default)
+        counts[at] += moved_counts
+        sums[at] += moved_sums
         # squared error about each child's per-action means: sum y^2 - sum_cells S^2 / C
-        explained = (sums**2 / np.maximum(counts, 1.0)).sum(axis=(1, 2))
-        parent_sums = sums.sum(axis=1)[0]
-        parent_counts = counts.sum(axis=1)[0]
-        before = (parent_sums**2 / np.maximum(parent_counts, 1.0)).sum()
-        children = ((counts.sum(axis=2)) > 0).sum(axis=1)
-        gains = np.where(children >= 2, explained - before, 0.0)
-        column = int(np.argmax(gains))
-        return float(gains[column]), (column if gains[column] > 0 else -1)
+        explained = (sums**2 / np.maximum(counts, 1.0)).sum(axis=(2, 3))
+        parent_sums = sums.sum(axis=2)[:, 0]
+        parent_counts = counts.sum(axis=2)[:, 0]
+        before = (parent_sums**2 / np.maximum(parent_counts, 1.0)).sum(axis=1)
+        children = (counts.sum(axis=3) > 0).sum(axis=2)
+        gains = np.where(children >= 2, explained - before[:, None], 0.0)
+        columns = gains.argmax(axis=1)
+        for index, gain, column in zip(scored, gains[np.arange(k), columns], columns, strict=True):
+            found[index] = (float(gain), int(column) if gain > 0 else -1)
+        return found
 
 
 def targets(experience: Experience, next_values: np.ndarray, discount: float,
@@ -249,9 +312,13 @@ def targets(experience: Experience, next_values: np.ndarray, discount: float,
     if lam == 0:
         return one_step
     found = one_step.copy()
-    for t in range(len(found) - 2, -1, -1):
-        if not experience.last[t]:
-            found[t] = rewards[t] + discount * ((1 - lam) * next_values[t] + lam * found[t + 1])
+    # steps to the end of each decision's episode (the kept experience ends with one); the
+    # decisions at k steps from their end, all episodes at once, after those at k - 1
+    ends = np.flatnonzero(experience.last[:-1]).tolist() + [len(found) - 1]
+    to_end = np.asarray(ends)[np.searchsorted(ends, np.arange(len(found)))] - np.arange(len(found))
+    for k in range(1, int(to_end.max(initial=0)) + 1):
+        t = np.flatnonzero(to_end == k)
+        found[t] = rewards[t] + discount * ((1 - lam) * next_values[t] + lam * found[t + 1])
     return found
 
 
