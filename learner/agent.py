@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +52,7 @@ from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
 from learner.jsonable import write_atomically
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
-from learner.parallel import run_phase
+from learner.parallel import Beside, run_phase
 from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
@@ -87,6 +88,7 @@ class SaccadeTreeAgent:
         self.config = config if config is not None else AgentConfig(**settings)
         self.tree_: SaccadeTree | None = None
         self._pool = None  # the WorkerPool of the learn() call in progress, if workers > 1
+        self._pending = None  # (model, clock) of a policy phase whose evaluation waits for a fit
 
     # -- public API ----------------------------------------------------------------
     @property
@@ -127,7 +129,9 @@ class SaccadeTreeAgent:
             rate from fixed held-out starts; it is stored as ``greedy_success`` in the
             phase's record of ``curve_``, sent with its :class:`PhaseEvent` and shown in
             the progress bar. It must leave the agent's random generator alone (greedy
-            rollouts do), so that it never changes what is learned.
+            rollouts do), so that it never changes what is learned. A fitted tree on
+            workers is evaluated later, on a copy of the model of that phase, while the
+            next fit runs (:meth:`_fit_phase`); ``evaluate`` then runs in a second thread.
         pool : learner.pool.WorkerPool, optional
             ``config.workers`` processes, each with its own env like ``env``: needed when
             ``workers > 1`` (learner/parallel.py says what runs where).
@@ -149,6 +153,11 @@ class SaccadeTreeAgent:
             self.experience_ = self._new_experience()
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
         self._pool = self._check_pool(pool)
+        last = self.curve_[-1] if self.curve_ else None
+        if resume and evaluate is not None and last is not None and last["kind"] == POLICY and (
+            last.get("greedy_success") is None and self.fitted
+        ):  # resumed from a checkpoint written while its evaluation waited for the next fit
+            self._pending = self._frozen()
         bar = tqdm(
             total=bound,
             initial=min(self.call_iteration_, bound),
@@ -163,16 +172,20 @@ class SaccadeTreeAgent:
                 # so a run resumed from a checkpoint continues exactly as it would have.
                 self._env_seed = int(self.rng_.integers(2**31 - 1))
                 self._iterate(env, callback, evaluate)
+                if self.call_iteration_ >= bound or self.finished_:
+                    with self._evaluating_beside(callback, evaluate):
+                        pass  # the last policy phase's evaluation: no fit left to run beside it
                 bar.update(1)
                 shown = {"states": self.tree_.n_leaves, "depth": f"{self.tree_.average_depth():.2f}"}
-                if self.curve_[-1].get("greedy_success") is not None:
-                    shown["greedy"] = f"{self.curve_[-1]['greedy_success']:.0%}"
+                known = [r.get("greedy_success") for r in self.curve_ if r.get("greedy_success") is not None]
+                if known:  # a fitted tree's on workers: the phase before's until the next fit
+                    shown["greedy"] = f"{known[-1]:.0%}"
                 bar.set_postfix(shown)
                 if on_iteration is not None:
                     on_iteration(self)
         finally:
             bar.close()
-            self._pool = None
+            self._pool = self._pending = None
         self.memories_ = {}  # kept memory serves one learn() call (a changed env starts anew)
         self.experience_ = None  # so does a fitted tree's experience
         if self.config.prune:
@@ -535,20 +548,54 @@ class SaccadeTreeAgent:
             self._policy_phase(env, callback, evaluate)
 
     def _policy_phase(self, env, callback: CallbackList, evaluate=None, epsilon=None) -> None:
-        """Table I's policy phase (lines 15-20), then ``evaluate`` if given."""
+        """Table I's policy phase (lines 15-20), then ``evaluate`` if given: now, or for a
+        fitted tree on workers while the next fit runs (the model stays this phase's until
+        then), its record completed and its :class:`PhaseEvent` sent then."""
         _, stats = self._run_phase(env, POLICY, callback, epsilon=epsilon)
+        if evaluate is not None and self.fitted and self._pool is not None:
+            self._end_phase(POLICY, stats, callback, send=False)
+            self._pending = self._frozen()
+            return
         greedy = None if evaluate is None else float(evaluate(self))
         self._end_phase(POLICY, stats, callback, greedy_success=greedy)
+
+    def _frozen(self) -> tuple:
+        """``(a copy of the model as its last policy phase left it, before that phase's record;
+        the clock then)``: what ``evaluate`` would have been given at the phase's end."""
+        frozen = type(self).from_dict(self.to_dict(memories=False))
+        frozen.curve_, frozen.phase_index_ = frozen.curve_[:-1], self.curve_[-1]["phase"]
+        return frozen, self.clock_ns_
+
+    @contextmanager
+    def _evaluating_beside(self, callback: CallbackList, evaluate):
+        """Run the pending policy phase's ``evaluate`` in a second thread (its rollouts on the
+        workers) while the body runs in this one (a fit, which leaves the workers idle), then
+        complete that phase's record and send its event."""
+        if self._pending is None:
+            yield
+            return
+        frozen, clock_ns = self._pending
+        evaluation = Beside(evaluate, frozen)
+        try:
+            yield
+        finally:
+            evaluation.join()  # the workers are free again, whatever the body did
+        greedy = float(evaluation.result())
+        record = next(r for r in reversed(self.curve_) if r["kind"] == POLICY)
+        record["greedy_success"] = greedy
+        self._pending = None
+        callback.on_phase_end(_phase_event(record, clock_ns))
 
     def _fit_phase(self, env, stats, callback: CallbackList, evaluate=None) -> None:
         """``fitted-q``'s iteration after its tree-update phase: the tree and Q regrown from the
         kept experience (learner/fitted.py), then a policy phase that, Q fixed, only gathers."""
         config = self.config
-        self.tree_, self.q_table_ = fit(
-            self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
-            config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
-            previous=(self.tree_, self.q_table_), lam=config.fitted_lambda,
-        )
+        with self._evaluating_beside(callback, evaluate):
+            self.tree_, self.q_table_ = fit(
+                self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
+                config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
+                previous=(self.tree_, self.q_table_), lam=config.fitted_lambda,
+            )
         self.visits_ = Counter()  # the new tree's leaves: reached from here on
         self._end_phase(TREE_UPDATE, stats, callback, n_splits=self.tree_.n_leaves - 1,
                         memory_items=len(self.experience_))
@@ -784,8 +831,9 @@ class SaccadeTreeAgent:
 
     def _end_phase(
         self, kind, stats: PhaseStats, callback, n_aliased=0, n_splits=0, greedy_success=None,
-        memory_items=None,
+        memory_items=None, send: bool = True,
     ) -> None:
+        """The phase's record in ``curve_`` and, if ``send``, its :class:`PhaseEvent`."""
         record = {
             "phase": self.phase_index_,
             "kind": kind,
@@ -801,22 +849,18 @@ class SaccadeTreeAgent:
             "memory_items": memory_items,
         }
         self.curve_.append(record)
-        callback.on_phase_end(
-            PhaseEvent(
-                self.clock_ns_,
-                self.phase_index_,
-                kind,
-                record["n_states"],
-                record["avg_depth"],
-                stats.mean_return,
-                stats.success_rate,
-                n_aliased,
-                n_splits,
-                greedy_success,
-                memory_items,
-            )
-        )
+        if send:
+            callback.on_phase_end(_phase_event(record, self.clock_ns_))
         self.phase_index_ += 1
+
+
+def _phase_event(record: dict, clock_ns: int) -> PhaseEvent:
+    """The :class:`PhaseEvent` of a phase's ``curve_`` record, at ``clock_ns``."""
+    return PhaseEvent(
+        clock_ns, record["phase"], record["kind"], record["n_states"], record["avg_depth"],
+        record["mean_return"], record["success_rate"], record["n_aliased"], record["n_splits"],
+        record["greedy_success"], record["memory_items"],
+    )
 
 
 def _with_subclasses(cls):
