@@ -63,9 +63,19 @@ class Worker:
             self._env.close()
 
 
+#: How much lower than its parent a worker runs (``os.nice``). While the parent fits a tree
+#: and the workers roll out the last phase's validation beside it (learner/parallel.py), the
+#: fit keeps a core to itself and the rollouts share the other: the fit, which everything
+#: after it waits for, runs at full speed. Elsewhere the parent only merges, logs and runs
+#: the episodes a recorder wants in full, which the in-order merge waits for too.
+WORKER_NICENESS = 5
+
+
 def _serve(connection, env_factory) -> None:
     """A worker's loop: run each ``(function, args)`` received and send back ``("ok", result)``
     or ``("error", traceback)``, until ``None``."""
+    if hasattr(os, "nice"):
+        os.nice(WORKER_NICENESS)
     worker = Worker(env_factory)
     try:
         while True:
