@@ -47,7 +47,7 @@ from learner.events import (
     PhaseEvent,
     StepEvent,
 )
-from learner.fitted import Experience, fit, grid_points, grid_tests
+from learner.fitted import Experience, fit, grid_points, grid_row, grid_tests
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.history import NULL, History
 from learner.jsonable import write_atomically
@@ -459,12 +459,13 @@ class SaccadeTreeAgent:
             past_lags=config.past_lags,
         )
         self._history = History(self.history_length())
-        self.fitted_points_, self.fitted_tests_ = [], ()
+        self.fitted_points_, self.fitted_tests_, self.fitted_past_lags_ = [], (), 0
         if self.fitted:
             self.fitted_points_ = grid_points(width, height, config.radius, *config.fitted_grid)
+            self.fitted_past_lags_ = config.past_lags if config.n_past_candidates else 0
             self.fitted_tests_ = grid_tests(
-                self.fitted_points_, config.past_lags if config.n_past_candidates else 0,
-                config.history_depth, self.candidates_.sensors,
+                self.fitted_points_, self.fitted_past_lags_, config.history_depth,
+                self.candidates_.sensors,
             )
 
     @property
@@ -484,8 +485,7 @@ class SaccadeTreeAgent:
 
     def _grid_row(self, percept: Percept) -> list[int]:
         """What each of a fitted tree's tests reads in ``percept`` (the grid's words in a batch)."""
-        percept.read_all(self.fitted_points_)
-        return [test.read(percept) for test in self.fitted_tests_]
+        return grid_row(percept, self.fitted_points_, self.fitted_past_lags_, self.fitted_tests_)
 
     def _draw_candidates(self, leaf: int) -> tuple:
         if self.fitted:  # a fitted tree's tests are the grid's, read into the experience

@@ -65,6 +65,17 @@ def grid_tests(points: list, past_lags: int, action_lags: int, sensors: tuple = 
     return tuple(now + past + actions + list(sensors))
 
 
+def grid_row(percept, points: list, past_lags: int, tests: tuple) -> list[int]:
+    """What each of :func:`grid_tests`' ``tests`` (over ``points`` and ``past_lags``) reads in
+    ``percept``, in their order: the grid's words now and in the past percepts (each read
+    once, at its own decision), ``NULL`` before the episode start, then the other tests."""
+    row = percept.words_at(points)
+    for lag in range(1, past_lags + 1):
+        past = percept.history.percept(lag)
+        row += [NULL] * len(points) if past is None else past.words_at(points)
+    return row + [test.read(percept) for test in tests[len(row):]]
+
+
 _FIELDS = {"rows": np.int16, "next_rows": np.int16, "actions": np.int8, "rewards": np.float32,
            "terminated": bool, "last": bool}
 

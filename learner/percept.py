@@ -61,6 +61,11 @@ class Percept:
             read = self.extractor.words(self.image, missing, self.key)
             self._words.update(zip(missing, read, strict=True))
 
+    def words_at(self, points) -> list[int]:
+        """The words at the FOA centres ``points``, in order (read in one batch where missing)."""
+        self.read_all(points)
+        return [self._words[point] for point in points]
+
     def anchor(self, similarity: bool = False) -> Anchor:
         """The image's salient anchor (with its scale and orientation when ``similarity``)."""
         anchor = self._anchors.get(similarity)

@@ -170,3 +170,77 @@ def test_a_fitted_tree_never_reads_the_pose_while_it_learns():
     assert true.tree_.n_leaves > 1
     assert noisy.to_dict()["tree"] == true.to_dict()["tree"]
     assert noisy.to_dict()["q_table"] == true.to_dict()["q_table"]
+
+
+def test_a_grid_row_is_what_each_of_the_grids_tests_reads():
+    env = CueThenChoice()
+    agent = SaccadeTreeAgent(n_past_candidates=1, **{**FITTED, "max_iterations": 1}).learn(env)
+    for seed in range(3):
+        observation, _ = env.reset(seed=seed)
+        percept, traversal = agent._first_percept(observation, agent._history)
+        rows = []
+        for _ in range(2):
+            rows.append(agent._grid_row(percept))
+            assert rows[-1] == [test.read(percept) for test in agent.fitted_tests_]
+            _, terminated, _, _, percept, traversal = agent._advance(
+                env, agent._history, percept, traversal.leaf, 0
+            )
+            if terminated:
+                break
+        points = len(agent.fitted_points_)
+        assert rows[0][points:2 * points] == [NULL] * points  # no past image at the start
+        assert rows[1][points:2 * points] == rows[0][:points]  # the past image is the first one
+
+
+def test_the_kept_experience_is_written_packed_and_earlier_lists_still_read():
+    experience = Experience(n_tests=2, capacity=10)
+    experience.add([[1, NULL], [2, 3], [4, 5]], actions=[0, 2], rewards=[0.25, -1.0], terminated=False)
+    packed = experience.to_dict()
+    assert packed["encoding"] == "zlib-base64" and isinstance(packed["rows"], str)
+    listed = {**packed, **{name: getattr(experience, name).tolist() for name in
+                           ("rows", "next_rows", "actions", "rewards", "terminated", "last")}}
+    del listed["encoding"]
+    for data in (packed, listed):
+        read = Experience.from_dict(data)
+        for name in ("rows", "next_rows", "actions", "rewards", "terminated", "last"):
+            assert getattr(read, name).tobytes() == getattr(experience, name).tobytes(), name
+    with pytest.raises(ValueError, match="zlib-base64"):
+        Experience.from_dict({**packed, "rows": "not base64!"})
+    with pytest.raises(ValueError, match="different numbers"):
+        Experience.from_dict({**listed, "actions": listed["actions"] + [0]})
+
+
+def test_on_workers_a_phases_validation_runs_beside_the_next_fit_as_if_it_ran_at_once():
+    """The policy phase's ``evaluate`` gets that phase's model (before its record) in a second
+    thread while the next fit runs; its record and event carry the figure, in phase order."""
+    import threading
+
+    from learner.events import Callback
+
+    class Phases(Callback):
+        def __init__(self):
+            self.ends = []
+
+        def on_phase_end(self, event):
+            self.ends.append((event.phase, event.phase_kind, event.greedy_success))
+
+    calls = []
+
+    def evaluate(agent):
+        calls.append((agent.phase_index_, len(agent.curve_), agent.tree_.n_leaves,
+                      threading.current_thread() is threading.main_thread()))
+        return agent.tree_.n_leaves / 1000
+
+    settings = dict(seed=1, max_episodes=12, max_iterations=3, tree_fitting="fitted-q",
+                    fitted_grid=(3, 2), workers=2)
+    phases = Phases()
+    with WorkerPool(2, GridworldTask().make_env) as pool:
+        agent = SaccadeTreeAgent(**settings).learn(
+            GridworldTask().make_env(), pool=pool, evaluate=evaluate, callbacks=[phases]
+        )
+    policy = [record for record in agent.curve_ if record["kind"] == "policy"]
+    assert [(phase, records) for phase, records, _, _ in calls] == [(r["phase"], r["phase"]) for r in policy]
+    assert [r["greedy_success"] for r in policy] == [r["n_states"] / 1000 for r in policy]
+    assert [leaves for _, _, leaves, _ in calls] == [r["n_states"] for r in policy]
+    assert not any(main for *_, main in calls)  # beside the fits, and beside nothing at the end
+    assert phases.ends == [(r["phase"], r["kind"], r["greedy_success"]) for r in agent.curve_]
