@@ -287,26 +287,27 @@ class _Grower:
         bounds = np.cumsum([0] + [group.size * n_columns for group in groups]).tolist()
         spans = [slice(start, end) for start, end in zip(bounds, bounds[1:], strict=False)]
         shape = (k, n_columns, self.n_values, self.n_actions)
-        counts = np.stack([np.bincount(keys[span], minlength=block) for span in spans])
-        counts = counts.reshape(shape).astype(np.float64)
+        counts = np.stack([np.bincount(keys[span], minlength=block) for span in spans]).reshape(shape)
         sums = np.stack([np.bincount(keys[span], y[span], block) for span in spans]).reshape(shape)
         per_value = counts.sum(axis=3)  # groups x columns x values
-        # rare values join the commonest value's child (as at traversal)
-        default = per_value.argmax(axis=2)
+        counts = counts.astype(np.float64)
+        # rare values join the commonest value's child (as at traversal); a split needs two
+        # values that are not rare
         rare = (per_value < self.min_items) & (per_value > 0)
-        moved_counts = (counts * rare[..., None]).sum(axis=2)
-        moved_sums = (sums * rare[..., None]).sum(axis=2)
-        counts[rare], sums[rare] = 0.0, 0.0
-        at = (np.arange(k)[:, None], np.arange(n_columns)[None, :], default)
-        counts[at] += moved_counts
-        sums[at] += moved_sums
+        if rare.any():  # (moving nothing would add zeros: the same numbers)
+            moved_counts = (counts * rare[..., None]).sum(axis=2)
+            moved_sums = (sums * rare[..., None]).sum(axis=2)
+            counts[rare], sums[rare] = 0.0, 0.0
+            at = (np.arange(k)[:, None], np.arange(n_columns)[None, :], per_value.argmax(axis=2))
+            counts[at] += moved_counts
+            sums[at] += moved_sums
         # squared error about each child's per-action means: sum y^2 - sum_cells S^2 / C
         explained = (sums**2 / np.maximum(counts, 1.0)).sum(axis=(2, 3))
-        parent_sums = sums.sum(axis=2)[:, 0]
-        parent_counts = counts.sum(axis=2)[:, 0]
+        parent_sums = sums[:, 0].sum(axis=1)  # any column's cells hold every decision
+        parent_counts = counts[:, 0].sum(axis=1)
         before = (parent_sums**2 / np.maximum(parent_counts, 1.0)).sum(axis=1)
-        children = (counts.sum(axis=3) > 0).sum(axis=2)
-        gains = np.where(children >= 2, explained - before[:, None], 0.0)
+        splits = (per_value >= max(self.min_items, 1)).sum(axis=2) >= 2
+        gains = np.where(splits, explained - before[:, None], 0.0)
         columns = gains.argmax(axis=1)
         for index, gain, column in zip(scored, gains[np.arange(k), columns], columns, strict=True):
             found[index] = (float(gain), int(column) if gain > 0 else -1)
