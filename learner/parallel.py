@@ -83,7 +83,7 @@ def run_apart(agent, env, kind, epsilon, seeds, episode, callback) -> EpisodeOut
     """Episode ``episode`` seeded ``seeds``, from the tree's visit counts as they are now,
     which it leaves as they were; its counts are returned instead."""
     tree = agent.tree_
-    before = {node_id: dict(node.visits) for node_id, node in tree.nodes.items()}
+    before = tree.counted = {}  # the counts of the nodes the episode counts in, as they were
     state_visits, agent.visits_ = agent.visits_, Counter()
     memories: dict[int, LeafMemory] = {}
     try:
@@ -94,6 +94,7 @@ def run_apart(agent, env, kind, epsilon, seeds, episode, callback) -> EpisodeOut
         )
         gathered = _visit_changes(tree, before)
     finally:
+        tree.counted = None
         for node_id, visits in before.items():
             tree.nodes[node_id].visits = visits
         state_visits, agent.visits_ = agent.visits_, state_visits
@@ -318,9 +319,10 @@ def _view(percept, traversal, full: bool):
 
 
 def _visit_changes(tree, before: dict) -> dict:
+    """The visit counts gained since ``before`` (node id -> counts then) by its nodes."""
     changes = {}
-    for node_id, node in tree.nodes.items():
-        old = before.get(node_id, {})
+    for node_id, old in before.items():
+        node = tree.nodes[node_id]
         moved = {key: count - old.get(key, 0) for key, count in node.visits.items() if count != old.get(key, 0)}
         if moved:
             changes[node_id] = moved

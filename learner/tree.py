@@ -273,6 +273,9 @@ class SaccadeTree:
         self.nodes: dict[int, Node] = {0: Node(id=0, parent=None, depth=0)}
         self.root = 0
         self._next_id = 1
+        #: When a dict, :meth:`traverse` notes there each node's visit counts as they were
+        #: before it first counted in it (what an episode run apart gives back and undoes).
+        self.counted: dict[int, dict[int, int]] | None = None
 
     # -- structure -----------------------------------------------------------------
     def leaves(self) -> list[int]:
@@ -371,6 +374,8 @@ class SaccadeTree:
                 words.append(value if saccade is node.test else saccade.read(percept))
             key = self.child_key(node, value)
             if count:
+                if self.counted is not None and node.id not in self.counted:
+                    self.counted[node.id] = dict(node.visits)
                 node.visits[key] = node.visits.get(key, 0) + 1
             node = self.nodes[node.children[key]]
             visited.append(node.id)
