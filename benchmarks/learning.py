@@ -32,6 +32,7 @@ import io
 import pstats
 import time
 
+import gymnasium
 import numpy as np
 
 from benchmarks import batch, check, compare, row, skipped
@@ -47,6 +48,39 @@ TARGET_EPUCK_TWO_WORKER_SPEEDUP = 1.5
 #: A fitted tree's grid words one at a time against one batch (docs/performance.md,
 #: 'Fitted trees').
 TARGET_GRID_BATCH_SPEEDUP = 3.0
+#: The learner's time in an e-puck ``learn()`` (all of it but the env's ``step`` and
+#: ``reset``) against the env's, one process (docs/performance.md, 'Fitted trees').
+TARGET_EPUCK_LEARNER_SHARE = 0.25
+
+
+class EnvClock(gymnasium.Wrapper):
+    """The wrapped env's own time: wall seconds spent in its ``step`` and ``reset``, so that
+    the rest of a ``learn()`` is the learner's."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.seconds = 0.0
+
+    def step(self, action):
+        started = time.perf_counter()
+        try:
+            return self.env.step(action)
+        finally:
+            self.seconds += time.perf_counter() - started
+
+    def reset(self, **kwargs):
+        started = time.perf_counter()
+        try:
+            return self.env.reset(**kwargs)
+        finally:
+            self.seconds += time.perf_counter() - started
+
+
+def learner_share(wall: float, clock: EnvClock) -> str:
+    """The split of a ``learn()`` of ``wall`` seconds on ``clock``'s env, in one line."""
+    learner = wall - clock.seconds
+    return (f"env step and reset {clock.seconds:.2f} s, the learner (the rest of learn()) "
+            f"{learner:.2f} s: {learner / clock.seconds:.0%} of the env's time")
 
 
 def env_steps_per_second(env, n_steps: int, seed: int = 0) -> float:
@@ -108,6 +142,7 @@ def timed_learning(agent, env, pool=None) -> dict:
              if len(phases) > 1 else float("nan"))
     return {
         "wall_seconds": wall,
+        "env_seconds": env.seconds if isinstance(env, EnvClock) else None,
         "decisions": sum(steps),
         "decisions_per_second": sum(steps) / wall,
         "decisions_per_second_after_first_phase": later,
@@ -118,13 +153,14 @@ def timed_learning(agent, env, pool=None) -> dict:
 
 def epuck_learning_by_workers(settings: dict) -> dict:
     """The same short e-puck ``learn()`` with 1 and with 2 workers, one after the other in
-    this run; the 2-worker wall time includes starting the workers and their envs."""
+    this run; the 2-worker wall time includes starting the workers and their envs. The
+    learning process's env is an :class:`EnvClock` (with one worker, every episode's)."""
     from learner import SaccadeTreeAgent
     from learner.pool import WorkerPool
 
     results = {}
     for workers in (1, 2):
-        env = EpuckTask().make_env()
+        env = EnvClock(EpuckTask().make_env())
         started = time.perf_counter()
         try:
             if workers == 1:
@@ -150,7 +186,8 @@ PROFILED = ("gridworld", "recognition", "epuck")
 
 
 def profile_learning(task: str, top: int = 25) -> str:
-    """cProfile of one ``learn()`` on ``task`` (one of :data:`PROFILED`), sorted by own time.
+    """cProfile of one ``learn()`` on ``task`` (one of :data:`PROFILED`), sorted by own time
+    and by cumulative time, after the split of its time between the env and the learner.
 
     "epuck" is the main job's agent (``EPUCK_AGENT_DEFAULTS``, seed 0) for 2 iterations in
     one process: every part that a worker runs, and the fits, in one profile."""
@@ -166,6 +203,7 @@ def profile_learning(task: str, top: int = 25) -> str:
         agent = SaccadeTreeAgent(**{**dict(EPUCK_AGENT_DEFAULTS), "max_iterations": 2, "seed": 0})
     else:
         raise ValueError(f"task must be one of {', '.join(PROFILED)}, got {task!r}")
+    env = EnvClock(env)
     profiler = cProfile.Profile()
     started, started_cpu = time.perf_counter(), time.process_time()
     profiler.enable()
@@ -174,8 +212,10 @@ def profile_learning(task: str, top: int = 25) -> str:
     wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
     stream = io.StringIO()
     stream.write(f"learn() on {task}: {wall:.2f} s wall, {cpu:.2f} s CPU (under the profiler), "
-                 f"{sum(r['steps'] for r in agent.curve_)} decisions, {agent.summary()}\n")
+                 f"{sum(r['steps'] for r in agent.curve_)} decisions, {agent.summary()}\n"
+                 f"{learner_share(wall, env)} (under the profiler)\n")
     pstats.Stats(profiler, stream=stream).sort_stats("tottime").print_stats(top)
+    pstats.Stats(profiler, stream=stream).sort_stats("cumulative").print_stats(top)
     return stream.getvalue()
 
 
@@ -272,6 +312,11 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
         checks.append(check("e-puck decisions/s in learn() after the first phase, 1 worker", rate,
                             f">= {TARGET_EPUCK_DECISIONS_PER_SECOND:.0f}",
                             rate >= TARGET_EPUCK_DECISIONS_PER_SECOND))
+        alone = by_workers[1]
+        share = (alone["wall_seconds"] - alone["env_seconds"]) / alone["env_seconds"]
+        data["epuck_learner_share"] = share
+        checks.append(check("e-puck learn(), 1 worker: the learner's time / the env's", share,
+                            f"<= {TARGET_EPUCK_LEARNER_SHARE}", share <= TARGET_EPUCK_LEARNER_SHARE))
         speedup = by_workers[2]["decisions_per_second"] / by_workers[1]["decisions_per_second"]
         checks.append(check("e-puck learn() decisions/s, 2 workers / 1 worker (same run)", speedup,
                             f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP))
