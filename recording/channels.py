@@ -125,7 +125,7 @@ JSON_SCHEMAS: dict[str, dict] = {
                 **_INTEGER, "description": "resident memory of its child processes (the workers)"
             },
             "log_bytes": {**_INTEGER, "description": "this log's size before the message"},
-            "decisions": {**_INTEGER, "description": "decisions of the episodes ended so far"},
+            "decisions": {**_INTEGER, "description": "decisions of the episodes of this phase and the earlier ones"},
             "recorded_decisions": {
                 **_INTEGER,
                 "description": "of those, the decisions of the episodes recorded in full (log_every)",

@@ -246,8 +246,10 @@ class McapRecorder(Callback):
             [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if image_format == "jpeg" else []
         )
         self._scene_episode: int | None = None
-        self._decisions = 0  # decisions of the episodes ended so far
-        self._recorded_decisions = 0  # of those, the decisions of episodes recorded in full
+        # phase -> [decisions of its episodes ended so far, of those the decisions of episodes
+        # recorded in full]; a phase end counts its phase's and the earlier ones', so that an
+        # end sent late (a policy phase's, after the next fit) counts no later phase's episodes
+        self._phase_decisions: dict[int, list[int]] = {}
         self._closed = False
         self._last_flush = time.monotonic()
         # Images waiting for the encoder thread; bounded so that a slow encoder slows the learner
@@ -436,9 +438,10 @@ class McapRecorder(Callback):
         ``_METRICS_FLUSH_SECONDS``, instead of one tiny chunk each.
         """
         self._check_open()
-        self._decisions += int(event.steps)
+        counts = self._phase_decisions.setdefault(int(event.phase), [0, 0])
+        counts[0] += int(event.steps)
         if self.wants_full_episode(event.episode):
-            self._recorded_decisions += int(event.steps)
+            counts[1] += int(event.steps)
         self._log_json(
             EPISODE_TOPIC,
             to_jsonable(
@@ -473,6 +476,8 @@ class McapRecorder(Callback):
         this log's size so far (docs/reliability.md, 'A long run'), then flush."""
         self._check_open()
         self.flush()  # so that log_bytes counts everything before this message
+        earlier = [counts for phase, counts in self._phase_decisions.items() if phase <= event.phase]
+        decisions, recorded = sum(c[0] for c in earlier), sum(c[1] for c in earlier)
         self._log_json(
             PHASE_TOPIC,
             to_jsonable(
@@ -480,8 +485,8 @@ class McapRecorder(Callback):
                     "rss_bytes": resident_bytes(os.getpid()),
                     "workers_rss_bytes": sum(resident_bytes(pid) for pid in child_pids()),
                     "log_bytes": self.path.stat().st_size,
-                    "decisions": self._decisions,
-                    "recorded_decisions": self._recorded_decisions,
+                    "decisions": decisions,
+                    "recorded_decisions": recorded,
                     "phase": event.phase,
                     "phase_kind": event.phase_kind,
                     "n_states": event.n_states,
