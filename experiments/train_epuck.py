@@ -2,8 +2,8 @@
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (fitted trees,
-docs/epuck.md, 'Training') it learns on 2 cores, with two worker processes, in about 10
-minutes (timings in docs/performance.md, 'Fitted trees'), evaluating the greedy policy from
+docs/epuck.md, 'Training') it runs on 2 cores, with two worker processes, in 4 to 8
+minutes depending on the machine (timings in docs/performance.md, 'Fitted trees'), evaluating the greedy policy from
 100 validation starts after every policy phase, then evaluates the kept and the final model
 from 200 held-out start poses beside a random policy (docs/epuck.md has the results). The
 run folder holds config.json, checkpoint.json (after every iteration), best.json (the best
