@@ -20,6 +20,10 @@ Methods, measured side by side on the same views in one run:
   described by :func:`ring_descriptor`, the one nearest the references chosen; the
   references are the 16 originals' maxima, described alike (what a reference learned from
   the training images would hold);
+- ``registered``: :func:`learner.anchor.registered_anchor`, SIFT keypoints of a 160 x 120
+  sample matched to those of the references (:class:`learner.anchor.AnchorReferences` of the
+  16 originals, each anchored at its maximum), the matched reference's anchor carried
+  through the similarity transform the matches agree on;
 - ``best of top 10``: not a method but a bound: the one of the :data:`BOUND_PEAKS` most
   salient peaks nearest the carried anchor, what any choice among saliency peaks can reach.
 """
@@ -33,7 +37,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
-from learner.anchor import Anchor, find_anchor, saliency_map
+from learner.anchor import Anchor, AnchorReferences, find_anchor, registered_anchor, saliency_map
 from sim.image_sources import N_SOURCE_SCENES
 from sim.scenes import list_scenes, load_scene, view_transforms
 
@@ -116,9 +120,11 @@ def measure(n_scenes: int = N_SOURCE_SCENES) -> dict:
     references = np.stack(
         [ring_descriptor(image, (a := find_anchor(image)).x, a.y)[0] for image, _ in scenes]
     )
+    registered = AnchorReferences.from_images([image for image, _ in scenes])
     methods: dict[str, Callable[[np.ndarray], Anchor]] = {
         "maximum": find_anchor,
         "re-identified": lambda image: re_identified(image, references),
+        "registered": lambda image: registered_anchor(image, registered),
     }
     results = {name: {"distances": {}, "pixels": [], "seconds": []} for name in methods}
     bound: dict[str, list[float]] = {}

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from learner.anchor import AnchorReferences
 from learner.candidates import CandidateGenerator
 from learner.codebook import Codebook
 from learner.config import AgentConfig
@@ -87,6 +88,7 @@ class SaccadeTreeAgent:
             raise ValueError("give either config= or keyword settings, not both")
         self.config = config if config is not None else AgentConfig(**settings)
         self.tree_: SaccadeTree | None = None
+        self.anchor_references_: AnchorReferences | None = None
         self._pool = None  # the WorkerPool of the learn() call in progress, if workers > 1
         self._pending = None  # (model, clock) of a policy phase whose evaluation waits for a fit
 
@@ -289,6 +291,9 @@ class SaccadeTreeAgent:
             "n_actions": self.q_table_.n_actions,
             "action_names": list(self.action_names_),
             "codebook": self.codebook_.to_dict(),
+            "anchor_references": (
+                None if self.anchor_references_ is None else self.anchor_references_.to_dict()
+            ),
             "tree": self.tree_.to_dict(),
             "q_table": self.q_table_.to_dict(),
             "progress": {
@@ -350,6 +355,10 @@ class SaccadeTreeAgent:
         agent.image_shape_ = tuple(data["image_shape"])
         agent.action_names_ = tuple(data["action_names"])
         agent.codebook_ = codebook_from_dict(data["codebook"])
+        references = data.get("anchor_references")  # absent before registered anchors
+        agent.anchor_references_ = None if references is None else AnchorReferences.from_dict(
+            references
+        )
         agent._build_perception()
         agent.tree_ = SaccadeTree.from_dict(data["tree"])
         agent.q_table_ = QTable.from_dict(data["q_table"])
@@ -402,6 +411,10 @@ class SaccadeTreeAgent:
         elif codebook.centers_ is None:
             raise ValueError("the codebook passed to learn() is not fitted")
         self.codebook_ = codebook
+        self.anchor_references_ = (
+            AnchorReferences.from_images(images)
+            if config.anchor_kind == "registered" and config.saccade_frame != "image" else None
+        )
         self.image_shape_ = tuple(image.shape)
         self.action_names_ = names
         self._build_perception()
@@ -441,7 +454,8 @@ class SaccadeTreeAgent:
     def _build_perception(self) -> None:
         config = self.config
         self.extractor_ = FoaExtractor(
-            self.codebook_, config.radius, config.extractor, config.foa_margin, config.cache_size
+            self.codebook_, config.radius, config.extractor, config.foa_margin, config.cache_size,
+            self.anchor_references_,
         )
         height, width = self.image_shape_[:2]
         self.candidates_ = CandidateGenerator(

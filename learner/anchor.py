@@ -32,6 +32,16 @@ sampled every ``max(1, step // 4)`` pixels. An anchored FOA is then
 What it reads is counted: :attr:`Anchor.pixels` (4 800 pixels at 640 x 480, or
 9 025 with the similarity patch), against 13 689 for one FOA of ``r = 50`` and
 307 200 for RLVC's full-image pass.
+
+The ``registered`` anchor (:func:`registered_anchor`) re-identifies the scene instead of
+trusting the maximum: SIFT keypoints of a sample every ``keypoint_step`` pixels (about
+:data:`KEYPOINT_MAP_SIZE` samples across: 160 x 120 = 19 200 pixels read at 640 x 480),
+matched by their descriptors (ratio test :data:`MATCH_RATIO`) against
+:class:`AnchorReferences`, the keypoints of a few reference images, each with its own
+anchor (its saliency maximum). The reference with the most RANSAC inliers of a similarity
+transform (at least :data:`MIN_INLIERS`) gives the frame: its anchor carried through the
+transform, and the transform's rotation and scale as the anchor's ``angle`` and ``scale``.
+An image that matches no reference falls back to :func:`find_anchor` (4 800 pixels more).
 """
 
 from __future__ import annotations
@@ -62,6 +72,22 @@ REFERENCE_SIGMA = 4.0
 SCALE_LIMITS = (0.5, 2.0)
 """The anchor's scale is clipped into this range, so that offsets stay inside the image."""
 ORIENTATION_BINS = 36
+ANCHOR_KINDS = ("maximum", "registered")
+"""What the anchor is: the saliency maximum (:func:`find_anchor`) or a reference's anchor carried
+into the image by the keypoints it shares with it (:func:`registered_anchor`)."""
+KEYPOINT_MAP_SIZE = 160
+"""The registered anchor's keypoints are found on a sample about this many pixels across."""
+MATCH_RATIO = 0.8
+"""Lowe's ratio test: a keypoint matches its nearest reference descriptor if that is nearer than
+this times the second nearest."""
+MIN_INLIERS = 6
+"""Matches consistent with one similarity transform needed to register an image."""
+RANSAC_THRESHOLD = 3.0
+"""RANSAC's reprojection threshold, in samples of the keypoint map."""
+RANSAC_ITERATIONS = 500
+"""RANSAC's iterations at most, per reference tried."""
+REFERENCES_TRIED = 2
+"""Registration is tried on this many references, those with the most matches."""
 
 
 @dataclass(frozen=True)
@@ -200,9 +226,21 @@ def dominant_orientation(patch: np.ndarray) -> float:
     return (best + 0.5 + offset) / ORIENTATION_BINS * 2 * np.pi - np.pi
 
 
+def check_image(image) -> None:
+    """A ``ValueError`` unless ``image`` is a uint8 H x W, H x W x 1 or H x W x 3 array."""
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8:
+        kind = image.dtype if isinstance(image, np.ndarray) else type(image).__name__
+        raise ValueError(f"an anchor needs a uint8 image array, got {kind}")
+    if image.ndim not in (2, 3) or (image.ndim == 3 and image.shape[2] not in (1, 3)) or (
+        0 in image.shape
+    ):
+        raise ValueError(f"an anchor needs an H x W or H x W x 3 image, got shape {image.shape}")
+
+
 def find_anchor(image: np.ndarray, similarity: bool = False) -> Anchor:
     """The anchor of ``image`` (uint8 H x W or H x W x 3): its most salient point, with its scale
     and orientation when ``similarity`` (module docstring)."""
+    check_image(image)
     saliency, step = saliency_map(image)
     column, row = _peak(saliency)
     x, y = step // 2 + column * step, step // 2 + row * step
@@ -215,3 +253,141 @@ def find_anchor(image: np.ndarray, similarity: bool = False) -> Anchor:
     )
     angle = dominant_orientation(patch)
     return Anchor(float(x), float(y), float(scale), float(angle), int(pixels + patch.size))
+
+
+def keypoint_step(width: int, height: int) -> int:
+    """The sampling stride of the registered anchor's keypoint map (about
+    :data:`KEYPOINT_MAP_SIZE` samples across)."""
+    return max(1, math.ceil(max(width, height) / KEYPOINT_MAP_SIZE))
+
+
+_SIFT = cv2.SIFT_create()
+_MATCHER = cv2.BFMatcher(cv2.NORM_L2)
+
+
+def sampled_keypoints(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """SIFT keypoints of ``image`` sampled every :func:`keypoint_step` pixels: their positions in
+    full-resolution pixels (N x 2), their descriptors (N x 128, float32) and the pixels read."""
+    check_image(image)
+    height, width = image.shape[:2]
+    step = keypoint_step(width, height)
+    small = image[step // 2 :: step, step // 2 :: step]
+    grey = small.reshape(small.shape[:2]) if small.ndim == 2 or small.shape[2] == 1 else (
+        cv2.cvtColor(np.ascontiguousarray(small), cv2.COLOR_RGB2GRAY)
+    )
+    keypoints, descriptors = _SIFT.detectAndCompute(np.ascontiguousarray(grey), None)
+    points = np.array([point.pt for point in keypoints], np.float32).reshape(-1, 2)
+    if descriptors is None:
+        descriptors = np.zeros((0, 128), np.float32)
+    return points * step + step // 2, descriptors, int(grey.size)
+
+
+@dataclass
+class AnchorReferences:
+    """The reference images of the registered anchor: per reference its keypoints' positions
+    (full-resolution pixels) and descriptors, and its anchor ``(x, y)``."""
+
+    points: list[np.ndarray]
+    descriptors: list[np.ndarray]
+    anchors: list[tuple[float, float]]
+
+    def __post_init__(self):
+        sizes = {len(self.points), len(self.descriptors), len(self.anchors)}
+        if len(sizes) != 1:
+            raise ValueError(f"references need as many points, descriptors and anchors, got {sizes}")
+        for points, descriptors in zip(self.points, self.descriptors, strict=True):
+            if points.shape != (len(descriptors), 2) or descriptors.shape[1:] != (128,):
+                raise ValueError(
+                    f"a reference needs N x 2 points and N x 128 descriptors, got "
+                    f"{points.shape} and {descriptors.shape}"
+                )
+
+    @classmethod
+    def from_images(cls, images) -> AnchorReferences:
+        """References from ``images``, in order: an image that registers to a reference already
+        held shows the same scene and is skipped; any other becomes a reference, anchored at its
+        saliency maximum (:func:`find_anchor`)."""
+        references = cls([], [], [])
+        for image in images:
+            points, descriptors, _ = sampled_keypoints(image)
+            step = keypoint_step(image.shape[1], image.shape[0])
+            if references.register(points, descriptors, step) is None and len(points) >= MIN_INLIERS:
+                anchor = find_anchor(image)
+                references.points.append(points)
+                references.descriptors.append(descriptors)
+                references.anchors.append((anchor.x, anchor.y))
+        return references
+
+    def __len__(self) -> int:
+        return len(self.anchors)
+
+    def to_dict(self) -> dict:
+        """JSON-ready: OpenCV's SIFT descriptors are whole numbers 0..255, kept as such."""
+        return {
+            "points": [points.round(3).tolist() for points in self.points],
+            "descriptors": [descriptors.astype(np.uint8).tolist() for descriptors in self.descriptors],
+            "anchors": [list(anchor) for anchor in self.anchors],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> AnchorReferences:
+        return cls(
+            [np.array(points, np.float32).reshape(-1, 2) for points in data["points"]],
+            [np.array(d, np.float32).reshape(-1, 128) for d in data["descriptors"]],
+            [(float(x), float(y)) for x, y in data["anchors"]],
+        )
+
+    def register(
+        self, points: np.ndarray, descriptors: np.ndarray, step: int
+    ) -> tuple[int, np.ndarray] | None:
+        """The reference the keypoints ``(points, descriptors)``, found every ``step`` pixels,
+        show and the 2 x 3 similarity taking its pixels to theirs: of the
+        :data:`REFERENCES_TRIED` references with the most ratio-tested matches, the one with
+        the most RANSAC inliers, if at least :data:`MIN_INLIERS`; otherwise None."""
+        if not len(self) or len(descriptors) < MIN_INLIERS:
+            return None
+        stacked = np.concatenate(self.descriptors)
+        owner = np.concatenate([np.full(len(d), i) for i, d in enumerate(self.descriptors)])
+        offsets = np.cumsum([0] + [len(d) for d in self.descriptors])
+        if stacked.shape[0] < 2:
+            return None
+        pairs = _MATCHER.knnMatch(descriptors, stacked, k=2)
+        best = np.array([first.trainIdx for first, _ in pairs])
+        good = np.array([first.distance < MATCH_RATIO * second.distance for first, second in pairs])
+        matched = np.bincount(owner[best[good]], minlength=len(self))
+        found = None
+        for reference in np.argsort(-matched, kind="stable")[:REFERENCES_TRIED]:
+            if matched[reference] < MIN_INLIERS:
+                break
+            chosen = good & (owner[best] == reference)
+            source = self.points[reference][best[chosen] - offsets[reference]]
+            matrix, inliers = cv2.estimateAffinePartial2D(
+                source, points[chosen], method=cv2.RANSAC,
+                ransacReprojThreshold=RANSAC_THRESHOLD * step, maxIters=RANSAC_ITERATIONS,
+            )
+            if matrix is None:
+                continue
+            count = int(inliers.sum())
+            if count >= MIN_INLIERS and (found is None or count > found[0]):
+                found = (count, reference, matrix)
+        return None if found is None else (found[1], found[2])
+
+
+def registered_anchor(
+    image: np.ndarray, references: AnchorReferences, similarity: bool = False
+) -> Anchor:
+    """The anchor of ``image`` re-identified by its keypoints (module docstring): the anchor of
+    the reference it registers to, carried into it, with the registration's scale and rotation
+    when ``similarity``; :func:`find_anchor` if it registers to none."""
+    points, descriptors, pixels = sampled_keypoints(image)
+    found = references.register(points, descriptors, keypoint_step(image.shape[1], image.shape[0]))
+    if found is None:
+        anchor = find_anchor(image)
+        return Anchor(anchor.x, anchor.y, pixels=pixels + anchor.pixels)
+    reference, matrix = found
+    x, y = matrix[:, :2] @ np.array(references.anchors[reference]) + matrix[:, 2]
+    if not similarity:
+        return Anchor(float(x), float(y), pixels=pixels)
+    scale = min(max(math.hypot(matrix[0, 0], matrix[1, 0]), SCALE_LIMITS[0]), SCALE_LIMITS[1])
+    angle = math.atan2(matrix[1, 0], matrix[0, 0])
+    return Anchor(float(x), float(y), float(scale), float(angle), pixels)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from learner.anchor import SACCADE_FRAMES
+from learner.anchor import ANCHOR_KINDS, SACCADE_FRAMES
 from learner.candidates import CANDIDATE_MODES
 from learner.foa import EXTRACTORS
 from learner.qtable import SELECTIONS
@@ -41,6 +41,10 @@ class AgentConfig:
     and scaled with that point's orientation and scale (``anchored-similarity``): the
     coordinate frame "relative to a stable property" that section V proposes against the
     image-locked frame's weak generalisation (docs/algorithm.md, 'Anchored saccades')."""
+    anchor_kind: str = "maximum"
+    """What the anchored frames anchor to: the image's saliency maximum (``maximum``), or the
+    anchor of the reference scene its keypoints register to (``registered``, references taken
+    from the codebook's images; :func:`learner.anchor.registered_anchor`); ignored for ``image``."""
     anchor_reach: float = 0.5
     """Anchored candidates lie within this fraction of half the image's width (x) and height
     (y) of the anchor (docs/algorithm.md, 'Anchored saccades'); ignored for ``image``."""
@@ -221,6 +225,8 @@ class AgentConfig:
             raise ValueError(
                 f"saccade_frame must be one of {SACCADE_FRAMES}, got {self.saccade_frame!r}"
             )
+        if self.anchor_kind not in ANCHOR_KINDS:
+            raise ValueError(f"anchor_kind must be one of {ANCHOR_KINDS}, got {self.anchor_kind!r}")
         if not 0 < self.anchor_reach <= 2:
             raise ValueError(
                 f"anchor_reach must be a fraction of half the image size in (0, 2], "

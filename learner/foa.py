@@ -32,7 +32,7 @@ from collections import OrderedDict
 import cv2
 import numpy as np
 
-from learner.anchor import Anchor, find_anchor
+from learner.anchor import Anchor, AnchorReferences, find_anchor, registered_anchor
 from learner.codebook import Codebook, to_gray
 from learner.colour import ColourCodebook
 
@@ -98,6 +98,7 @@ class FoaExtractor:
         extractor: str = "f2",
         margin: int = 8,
         cache_size: int = 200_000,
+        anchor_references: AnchorReferences | None = None,
     ):
         if int(radius) != radius or radius <= 0:
             raise ValueError(f"radius must be a positive whole number of pixels, got {radius!r}")
@@ -125,6 +126,8 @@ class FoaExtractor:
         self.extractor = extractor
         self.margin = int(margin)
         self.cache_size = int(cache_size)
+        self.anchor_references = anchor_references
+        """References of the registered anchor (None: anchors are saliency maxima)."""
         self._sift = cv2.SIFT_create()
         self._cache: OrderedDict = OrderedDict()
         self.reset_counters()
@@ -196,15 +199,20 @@ class FoaExtractor:
     def anchor(
         self, image: np.ndarray, similarity: bool = False, key: tuple | None = None
     ) -> Anchor:
-        """The salient anchor of ``image`` (:func:`learner.anchor.find_anchor`), its pixels and
-        seconds counted in the cost counters."""
+        """The anchor of ``image``, its pixels and seconds counted in the cost counters: its
+        saliency maximum (:func:`learner.anchor.find_anchor`), or with
+        :attr:`anchor_references` set the registered anchor
+        (:func:`learner.anchor.registered_anchor`)."""
         if self.cache_size and key is not None:
             cached = self._cache.get((key, "anchor", similarity))
             if cached is not None:
                 self.cache_hits += 1
                 return cached
         started = time.perf_counter()
-        anchor = find_anchor(image, similarity)
+        if self.anchor_references is None:
+            anchor = find_anchor(image, similarity)
+        else:
+            anchor = registered_anchor(image, self.anchor_references, similarity)
         self.seconds += time.perf_counter() - started
         self.n_anchors += 1
         self.pixels_processed += anchor.pixels

@@ -2,7 +2,8 @@
 
 Beside the paper's variants, ``anchored``: f2 words at saccades anchored to the image's
 salient point, section V's proposed cure (learner/anchor.py; docs/algorithm.md,
-'Anchored saccades')."""
+'Anchored saccades'); ``anchored-registered``: the same, anchored to the reference scene the
+view's keypoints register to (``anchor_kind="registered"``)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from experiments.paper.common import Job, gridworld_config, gridworld_run
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure
 
-VARIANTS = ("f1", "f2", "rlvc", "rlvc-own", "anchored")
+VARIANTS = ("f1", "f2", "rlvc", "rlvc-own", "anchored", "anchored-registered")
 RLVC_OWN_CODEWORDS = 50
 """The extra RLVC run (``rlvc-own``): with the paper's 5 codewords nearly every word occurs in
 every 640x480 view, so presence tests cannot tell the cells apart; RLVC gets a codebook of its own."""
@@ -23,8 +24,10 @@ NAMES = {
     "rlvc": "RLVC",
     "rlvc-own": f"RLVC, {RLVC_OWN_CODEWORDS} codewords",
     "anchored": "f2, anchored saccades",
+    "anchored-registered": "f2, registered anchor",
 }
-SACCADE_TREE_VARIANTS = ("f1", "f2", "anchored")
+SACCADE_TREE_VARIANTS = ("f1", "f2", "anchored", "anchored-registered")
+ANCHORED_VARIANTS = ("anchored", "anchored-registered")
 """The variants that perceive through FOAs (RLVC's perception cost is compared with theirs)."""
 
 
@@ -55,7 +58,8 @@ def run(job: Job) -> dict:
         radius=50,
         n_codewords=RLVC_OWN_CODEWORDS if job.variant == "rlvc-own" else 5,
         extractor=job.variant if job.variant in ("f1", "f2") else "f2",
-        saccade_frame="anchored" if job.variant == "anchored" else "image",
+        saccade_frame="anchored" if job.variant in ANCHORED_VARIANTS else "image",
+        anchor_kind="registered" if job.variant == "anchored-registered" else "maximum",
         max_episodes=settings["fig7a_episodes"],
         max_iterations=settings["fig7a_iterations"],
     )
@@ -118,7 +122,7 @@ def perception_rows(results: Report) -> list[tuple]:
                 )
     for variant in SACCADE_TREE_VARIANTS:
         foas = results.values("fig7a", variant, f"{measure}.extractions")
-        anchor = " and 1 anchor" if variant == "anchored" else ""
+        anchor = " and 1 anchor" if variant in ANCHORED_VARIANTS else ""
         if pixels[variant]:
             rows.append(
                 (
@@ -135,18 +139,23 @@ def perception_rows(results: Report) -> list[tuple]:
 def report(results: Report) -> None:
     keys = ("sri", "n_states", "avg_depth")
     title = f"Fig. 7a: 4x4 grid of natural scenes, {results.profile.scene_views} views, r = 50, 5 codewords"
-    # Short enough for five bars side by side.
-    short = {"rlvc-own": f"RLVC-{RLVC_OWN_CODEWORDS}", "anchored": "f2\nanchored"}
+    # Short enough for six bars side by side.
+    short = {
+        "rlvc-own": f"RLVC-{RLVC_OWN_CODEWORDS}",
+        "anchored": "f2\nanchored",
+        "anchored-registered": "f2\nregistered",
+    }
     labels = [short.get(v, NAMES[v]) for v in VARIANTS]
     found = results.bar_figure("fig7a", VARIANTS, labels, keys, title, "fig7a.png")
     rows = [row for variant in VARIANTS for row in variant_rows(results, variant, found, keys)]
-    rows.append(
+    rows += [
         (
-            f"{NAMES['anchored']} minus f2: sri, paired by seed",
+            f"{NAMES[variant]} minus f2: sri, paired by seed",
             "n/a",
-            results.difference("fig7a", "anchored", "f2", "sri"),
+            results.difference("fig7a", variant, "f2", "sri"),
         )
-    )
+        for variant in ANCHORED_VARIANTS
+    ]
     results.table(
         "Fig. 7a: invariance, navigation over natural scenes",
         rows + perception_rows(results),
@@ -159,7 +168,9 @@ def report(results: Report) -> None:
             f"the cells apart; with a codebook of {RLVC_OWN_CODEWORDS} words of its own they can. "
             "`f2, anchored saccades` is not in the paper either: section V's proposal, f2 words "
             "at FOAs placed at offsets from each view's salient anchor instead of fixed pixels "
-            "(docs/algorithm.md, 'Anchored saccades'); its perception cost includes the anchor's."
+            "(docs/algorithm.md, 'Anchored saccades'); its perception cost includes the anchor's. "
+            "`f2, registered anchor`: the same, the anchor that of the reference scene the view's "
+            "keypoints register to (references from the codebook's images)."
         ],
     )
 
