@@ -310,8 +310,8 @@ class AnchorReferences:
         references = cls([], [], [])
         for image in images:
             points, descriptors, _ = sampled_keypoints(image)
-            step = keypoint_step(image.shape[1], image.shape[0])
-            if references.register(points, descriptors, step) is None and len(points) >= MIN_INLIERS:
+            size = (image.shape[1], image.shape[0])
+            if references.register(points, descriptors, size) is None and len(points) >= MIN_INLIERS:
                 anchor = find_anchor(image)
                 references.points.append(points)
                 references.descriptors.append(descriptors)
@@ -338,12 +338,16 @@ class AnchorReferences:
         )
 
     def register(
-        self, points: np.ndarray, descriptors: np.ndarray, step: int
+        self, points: np.ndarray, descriptors: np.ndarray, size: tuple[int, int]
     ) -> tuple[int, np.ndarray] | None:
-        """The reference the keypoints ``(points, descriptors)``, found every ``step`` pixels,
-        show and the 2 x 3 similarity taking its pixels to theirs: of the
+        """The reference the keypoints ``(points, descriptors)`` of an image of ``size``
+        ``(width, height)`` show and the 2 x 3 similarity taking its pixels to theirs: of the
         :data:`REFERENCES_TRIED` references with the most ratio-tested matches, the one with
-        the most RANSAC inliers, if at least :data:`MIN_INLIERS`; otherwise None."""
+        the most RANSAC inliers, if at least :data:`MIN_INLIERS` and if it carries the
+        reference's anchor inside the image (a crop of a reference may not hold its anchor);
+        otherwise None."""
+        width, height = size
+        step = keypoint_step(width, height)
         if not len(self) or len(descriptors) < MIN_INLIERS:
             return None
         stacked = np.concatenate(self.descriptors)
@@ -367,8 +371,10 @@ class AnchorReferences:
             )
             if matrix is None:
                 continue
+            x, y = matrix[:, :2] @ np.array(self.anchors[reference]) + matrix[:, 2]
             count = int(inliers.sum())
-            if count >= MIN_INLIERS and (found is None or count > found[0]):
+            inside = 0 <= x <= width - 1 and 0 <= y <= height - 1
+            if inside and count >= MIN_INLIERS and (found is None or count > found[0]):
                 found = (count, reference, matrix)
         return None if found is None else (found[1], found[2])
 
@@ -380,7 +386,7 @@ def registered_anchor(
     the reference it registers to, carried into it, with the registration's scale and rotation
     when ``similarity``; :func:`find_anchor` if it registers to none."""
     points, descriptors, pixels = sampled_keypoints(image)
-    found = references.register(points, descriptors, keypoint_step(image.shape[1], image.shape[0]))
+    found = references.register(points, descriptors, (image.shape[1], image.shape[0]))
     if found is None:
         anchor = find_anchor(image)
         return Anchor(anchor.x, anchor.y, pixels=pixels + anchor.pixels)
