@@ -34,8 +34,9 @@ What it reads is counted: :attr:`Anchor.pixels` (4 800 pixels at 640 x 480, or
 307 200 for RLVC's full-image pass.
 
 The ``registered`` anchor (:func:`registered_anchor`) re-identifies the scene instead of
-trusting the maximum: SIFT keypoints of a sample every ``keypoint_step`` pixels (about
-:data:`KEYPOINT_MAP_SIZE` samples across: 160 x 120 = 19 200 pixels read at 640 x 480),
+trusting the maximum: SIFT keypoints (contrast threshold :data:`SIFT_CONTRAST`) of a sample
+every ``keypoint_step`` pixels (about :data:`KEYPOINT_MAP_SIZE` samples across: 160 x 120 =
+19 200 pixels read at 640 x 480),
 matched by their descriptors (ratio test :data:`MATCH_RATIO`) against
 :class:`AnchorReferences`, the keypoints of a few reference images, each with its own
 anchor (its saliency maximum). The reference with the most RANSAC inliers of a similarity
@@ -77,6 +78,9 @@ ANCHOR_KINDS = ("maximum", "registered")
 into the image by the keypoints it shares with it (:func:`registered_anchor`)."""
 KEYPOINT_MAP_SIZE = 160
 """The registered anchor's keypoints are found on a sample about this many pixels across."""
+SIFT_CONTRAST = 0.02
+"""SIFT's contrast threshold for the registered anchor's keypoints: half OpenCV's default 0.04,
+so that a low-contrast scene (the retina) gets keypoints enough on the small sample."""
 MATCH_RATIO = 0.8
 """Lowe's ratio test: a keypoint matches its nearest reference descriptor if that is nearer than
 this times the second nearest."""
@@ -261,7 +265,7 @@ def keypoint_step(width: int, height: int) -> int:
     return max(1, math.ceil(max(width, height) / KEYPOINT_MAP_SIZE))
 
 
-_SIFT = cv2.SIFT_create()
+_SIFT = cv2.SIFT_create(contrastThreshold=SIFT_CONTRAST)
 _MATCHER = cv2.BFMatcher(cv2.NORM_L2)
 
 
