@@ -20,7 +20,8 @@ word is ``EMPTY`` (``n_codewords``). The e-puck's default is the third word,
 
 The cost is O(pi r^2) pixels per FOA, never a full-image pass (section IV).
 Anchored saccades add one anchor per image (:mod:`learner.anchor`: a saliency map
-on a sparse sample of the pixels), counted in the same counters.
+on a sparse sample of the pixels, or the SIFT keypoints of a sample registered to
+references), counted in the same counters.
 """
 
 from __future__ import annotations
