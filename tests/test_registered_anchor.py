@@ -165,3 +165,22 @@ def test_a_registered_anchored_agent_learns_saves_and_loads(textured_images, tmp
         assert mine[1] == theirs[1] and mine[0].scanpath == theirs[0].scanpath
         anchor = registered_anchor(image, agent.anchor_references_)
         assert agent.extractor_.anchor(image) == anchor
+
+
+def test_a_view_that_would_carry_the_anchor_out_of_the_image_is_a_reference_of_its_own(scenes):
+    camera = scenes[0]
+    anchor = find_anchor(camera)
+    shifted, matrix = view(camera, 0.0, 1.0, (-(anchor.x + 40), 0.0))  # the anchor goes off the left
+    assert moved(matrix, (anchor.x, anchor.y))[0] < 0
+    references = AnchorReferences.from_images([camera, shifted])
+    assert len(references) == 2
+    found = registered_anchor(shifted, references)
+    assert 0 <= found.x < SIZE[0] and 0 <= found.y < SIZE[1]
+
+
+def test_a_grey_image_registers_too(scenes):
+    grey = [cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) for image in scenes[:2]]
+    references = AnchorReferences.from_images(grey)
+    transformed, matrix = view(grey[1], *TRANSFORMS[1])
+    before, after = registered_anchor(grey[1], references), registered_anchor(transformed, references)
+    assert np.hypot(*(moved(matrix, (before.x, before.y)) - (after.x, after.y))) <= 5.0
