@@ -293,7 +293,7 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
                             grid[name]["median"] * 1e3, "ms", "a camera image, cache off"))
         checks.append(check("fitted grid words, one at a time / one batch (same run)", speedup,
                             f">= {TARGET_GRID_BATCH_SPEEDUP}", speedup >= TARGET_GRID_BATCH_SPEEDUP))
-        settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 10,
+        settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 100,
                     "max_iterations": 1 if quick else 2}
         try:
             by_workers = epuck_learning_by_workers(settings)
