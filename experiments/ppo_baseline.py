@@ -54,9 +54,9 @@ CAMERA_PIXELS = 320 * 240
 class PpoSettings:
     """PPO's settings for the e-puck: the image it sees and rl-zoo's Atari hyperparameters."""
 
-    steps: int = 168_087
+    steps: int = 101_221
     """Environment steps (decisions) of training; the default is as many as one run of
-    train_epuck.py's defaults takes (docs/epuck.md, "PPO on the camera image")."""
+    train_epuck.py's defaults takes (seed 0; docs/epuck.md, "PPO on the camera image")."""
     width: int = 64
     """Width of the downscaled camera image, pixels (the camera's is 320)."""
     height: int = 48
