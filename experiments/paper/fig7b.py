@@ -1,7 +1,9 @@
 """Fig. 7b (paper III.E): recognition of 16 natural scenes with f1 and f2.
 
 Beside them, ``anchored``: f2 words at saccades anchored to each image's salient point,
-section V's proposed cure (learner/anchor.py; docs/algorithm.md, 'Anchored saccades')."""
+section V's proposed cure (learner/anchor.py; docs/algorithm.md, 'Anchored saccades'), and
+``anchored-registered``: the same, anchored to the reference scene the view's keypoints
+register to (``anchor_kind="registered"``)."""
 
 from __future__ import annotations
 
@@ -10,8 +12,9 @@ from experiments.paper.common import Job, agent_config, recognition_run
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure
 
-VARIANTS = ("f1", "f2", "anchored")
-LABELS = ("f1", "f2", "f2, anchored")
+VARIANTS = ("f1", "f2", "anchored", "anchored-registered")
+LABELS = ("f1", "f2", "f2, anchored", "f2, registered anchor")
+ANCHORED_VARIANTS = ("anchored", "anchored-registered")
 
 
 def run(job: Job) -> dict:
@@ -25,8 +28,9 @@ def run(job: Job) -> dict:
             **train_coil.RECOGNITION_DEFAULTS,
             "radius": 50,
             "n_codewords": 5,
-            "extractor": "f2" if job.variant == "anchored" else job.variant,
-            "saccade_frame": "anchored" if job.variant == "anchored" else "image",
+            "extractor": "f2" if job.variant in ANCHORED_VARIANTS else job.variant,
+            "saccade_frame": "anchored" if job.variant in ANCHORED_VARIANTS else "image",
+            "anchor_kind": "registered" if job.variant == "anchored-registered" else "maximum",
             "max_episodes": settings["fig7b_episodes"],
             "max_iterations": settings["fig7b_iterations"],
         },
@@ -57,12 +61,13 @@ def report(results: Report) -> None:
                     f"{label}: perception cost per decision",
                     "n/a",
                     f"{mean_std(pixels)} pixels, {mean_std(foas)} FOAs"
-                    + (" and 1 anchor" if variant == "anchored" else ""),
+                    + (" and 1 anchor" if variant in ANCHORED_VARIANTS else ""),
                 )
             )
     rows += [
-        (f"f2, anchored minus f2: {key}, paired by seed", "n/a",
-         results.difference("fig7b", "anchored", "f2", key))
+        (f"{LABELS[VARIANTS.index(variant)]} minus f2: {key}, paired by seed", "n/a",
+         results.difference("fig7b", variant, "f2", key))
+        for variant in ANCHORED_VARIANTS
         for key in ("sri", "accuracy")
     ]
     results.table(
@@ -72,7 +77,9 @@ def report(results: Report) -> None:
             "Paper: f2 gives fewer leaves, nodes and phases (more generalisation). "
             "Plot: `fig7b.png`. "
             "`f2, anchored` is not in the paper: section V's proposal, f2 words at FOAs placed "
-            "at offsets from each view's salient anchor (docs/algorithm.md, 'Anchored saccades'); "
+            "at offsets from each view's salient anchor (docs/algorithm.md, 'Anchored saccades'), "
+            "`f2, registered anchor` the same with the anchor of the reference scene the view "
+            "registers to; "
             "perception cost with the word cache off, one greedy decision per view."
         ],
     )
