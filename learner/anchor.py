@@ -53,6 +53,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from learner.codebook import to_gray
+
 SACCADE_FRAMES = ("image", "anchored", "anchored-similarity")
 """Where saccades are placed: image-locked pixels (the paper), or offsets from the anchor,
 translated only or also turned and scaled with it."""
@@ -275,11 +277,8 @@ def sampled_keypoints(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     check_image(image)
     height, width = image.shape[:2]
     step = keypoint_step(width, height)
-    small = image[step // 2 :: step, step // 2 :: step]
-    grey = small.reshape(small.shape[:2]) if small.ndim == 2 or small.shape[2] == 1 else (
-        cv2.cvtColor(np.ascontiguousarray(small), cv2.COLOR_RGB2GRAY)
-    )
-    keypoints, descriptors = _SIFT.detectAndCompute(np.ascontiguousarray(grey), None)
+    grey = to_gray(np.ascontiguousarray(image[step // 2 :: step, step // 2 :: step]))
+    keypoints, descriptors = _SIFT.detectAndCompute(grey, None)
     points = np.array([point.pt for point in keypoints], np.float32).reshape(-1, 2)
     if descriptors is None:
         descriptors = np.zeros((0, 128), np.float32)
@@ -305,6 +304,16 @@ class AnchorReferences:
                     f"a reference needs N x 2 points and N x 128 descriptors, got "
                     f"{points.shape} and {descriptors.shape}"
                 )
+        # every reference's descriptors in one array for the matcher, each row's reference and
+        # the row where each reference starts: built once, read at every image
+        self._stacked = np.concatenate(self.descriptors or [np.zeros((0, 128), np.float32)])
+        self._owner = np.repeat(np.arange(len(self)), [len(d) for d in self.descriptors])
+        self._starts = np.cumsum([0] + [len(d) for d in self.descriptors])
+
+    def adding(self, points: np.ndarray, descriptors: np.ndarray, anchor: tuple[float, float]):
+        """These references and one more."""
+        return type(self)(self.points + [points], self.descriptors + [descriptors],
+                          self.anchors + [anchor])
 
     @classmethod
     def from_images(cls, images) -> AnchorReferences:
@@ -317,9 +326,7 @@ class AnchorReferences:
             size = (image.shape[1], image.shape[0])
             if references.register(points, descriptors, size) is None and len(points) >= MIN_INLIERS:
                 anchor = find_anchor(image)
-                references.points.append(points)
-                references.descriptors.append(descriptors)
-                references.anchors.append((anchor.x, anchor.y))
+                references = references.adding(points, descriptors, (anchor.x, anchor.y))
         return references
 
     def __len__(self) -> int:
@@ -343,23 +350,20 @@ class AnchorReferences:
 
     def register(
         self, points: np.ndarray, descriptors: np.ndarray, size: tuple[int, int]
-    ) -> tuple[int, np.ndarray] | None:
-        """The reference the keypoints ``(points, descriptors)`` of an image of ``size``
-        ``(width, height)`` show and the 2 x 3 similarity taking its pixels to theirs: of the
+    ) -> tuple[np.ndarray, float, float] | None:
+        """The 2 x 3 similarity taking the pixels of the reference that the keypoints
+        ``(points, descriptors)`` of an image of ``size`` ``(width, height)`` show to theirs,
+        and that reference's anchor carried into the image, ``(matrix, x, y)``: of the
         :data:`REFERENCES_TRIED` references with the most ratio-tested matches, the one with
         the most RANSAC inliers, if at least :data:`MIN_INLIERS` and if it carries the
         reference's anchor inside the image (a crop of a reference may not hold its anchor);
         otherwise None."""
         width, height = size
         step = keypoint_step(width, height)
-        if not len(self) or len(descriptors) < MIN_INLIERS:
+        if len(descriptors) < MIN_INLIERS or len(self._stacked) < 2:
             return None
-        stacked = np.concatenate(self.descriptors)
-        owner = np.concatenate([np.full(len(d), i) for i, d in enumerate(self.descriptors)])
-        offsets = np.cumsum([0] + [len(d) for d in self.descriptors])
-        if stacked.shape[0] < 2:
-            return None
-        pairs = _MATCHER.knnMatch(descriptors, stacked, k=2)
+        owner = self._owner
+        pairs = _MATCHER.knnMatch(descriptors, self._stacked, k=2)
         best = np.array([first.trainIdx for first, _ in pairs])
         good = np.array([first.distance < MATCH_RATIO * second.distance for first, second in pairs])
         matched = np.bincount(owner[best[good]], minlength=len(self))
@@ -368,7 +372,7 @@ class AnchorReferences:
             if matched[reference] < MIN_INLIERS:
                 break
             chosen = good & (owner[best] == reference)
-            source = self.points[reference][best[chosen] - offsets[reference]]
+            source = self.points[reference][best[chosen] - self._starts[reference]]
             matrix, inliers = cv2.estimateAffinePartial2D(
                 source, points[chosen], method=cv2.RANSAC,
                 ransacReprojThreshold=RANSAC_THRESHOLD * step, maxIters=RANSAC_ITERATIONS,
@@ -379,8 +383,8 @@ class AnchorReferences:
             count = int(inliers.sum())
             inside = 0 <= x <= width - 1 and 0 <= y <= height - 1
             if inside and count >= MIN_INLIERS and (found is None or count > found[0]):
-                found = (count, reference, matrix)
-        return None if found is None else (found[1], found[2])
+                found = (count, (matrix, float(x), float(y)))
+        return None if found is None else found[1]
 
 
 def registered_anchor(
@@ -394,10 +398,9 @@ def registered_anchor(
     if found is None:
         anchor = find_anchor(image)
         return Anchor(anchor.x, anchor.y, pixels=pixels + anchor.pixels)
-    reference, matrix = found
-    x, y = matrix[:, :2] @ np.array(references.anchors[reference]) + matrix[:, 2]
+    matrix, x, y = found
     if not similarity:
-        return Anchor(float(x), float(y), pixels=pixels)
+        return Anchor(x, y, pixels=pixels)
     scale = min(max(math.hypot(matrix[0, 0], matrix[1, 0]), SCALE_LIMITS[0]), SCALE_LIMITS[1])
     angle = math.atan2(matrix[1, 0], matrix[0, 0])
-    return Anchor(float(x), float(y), float(scale), float(angle), pixels)
+    return Anchor(x, y, float(scale), float(angle), pixels)

@@ -20,25 +20,12 @@ from learner.percept import Percept
 from learner.tree import AnchoredSaccadeTest
 from sim.gridworld import VisualGridworldEnv
 from sim.scenes import load_scene
+from tests.test_anchor import moved, view
 
 SIZE = (640, 480)
 # (angle in degrees, scale, shift in pixels), within the ranges of sim.scenes.view_transforms
 TRANSFORMS = [(0.0, 1.0, (60, -40)), (20.0, 1.0, (30, 20)), (-15.0, 1.2, (-50, 30)), (10, 0.8, (0, 0))]
 OFFSETS = [(0, 0), (-100, 20), (60, -70)]
-
-
-def view(image, angle, scale, shift):
-    """The image turned and scaled about its centre, then shifted (borders mirrored, as the
-    Fig. 7 views), and the 2 x 3 matrix taking its pixels there."""
-    height, width = image.shape[:2]
-    matrix = cv2.getRotationMatrix2D(((width - 1) / 2, (height - 1) / 2), angle, scale)
-    matrix[:, 2] += shift
-    warped = cv2.warpAffine(image, matrix, (width, height), borderMode=cv2.BORDER_REFLECT)
-    return warped, matrix
-
-
-def moved(matrix, point) -> np.ndarray:
-    return matrix[:, :2] @ np.asarray(point, float) + matrix[:, 2]
 
 
 @pytest.fixture(scope="module")
