@@ -68,6 +68,21 @@ def agent_config(job: Job, **settings) -> AgentConfig:
     return AgentConfig(seed=job.seed, **settings)
 
 
+ANCHORED_VARIANTS = ("anchored", "anchored-registered")
+"""Fig. 7's variants whose FOAs are anchored to the view: to its saliency maximum, or to the
+reference scene its keypoints register to (docs/algorithm.md, 'Anchored saccades')."""
+
+
+def fig7_perception(variant: str) -> dict:
+    """The word and saccade frame of a Fig. 7 variant: ``f1`` and ``f2`` words at image-locked
+    FOAs; the anchored variants (and RLVC's words) f2."""
+    return {
+        "extractor": variant if variant in ("f1", "f2") else "f2",
+        "saccade_frame": "anchored" if variant in ANCHORED_VARIANTS else "image",
+        "anchor_kind": "registered" if variant == "anchored-registered" else "maximum",
+    }
+
+
 def gridworld_config(job: Job, **settings) -> AgentConfig:
     """:func:`agent_config` with the mode's gridworld episodes and iterations as defaults."""
     profile = job.profile

@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 from experiments import train_gridworld
-from experiments.paper.common import Job, gridworld_config, gridworld_run
+from experiments.paper.common import (
+    ANCHORED_VARIANTS,
+    Job,
+    fig7_perception,
+    gridworld_config,
+    gridworld_run,
+)
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure
 
@@ -27,7 +33,6 @@ NAMES = {
     "anchored-registered": "f2, registered anchor",
 }
 SACCADE_TREE_VARIANTS = ("f1", "f2", "anchored", "anchored-registered")
-ANCHORED_VARIANTS = ("anchored", "anchored-registered")
 """The variants that perceive through FOAs (RLVC's perception cost is compared with theirs)."""
 
 
@@ -57,9 +62,7 @@ def run(job: Job) -> dict:
         job,
         radius=50,
         n_codewords=RLVC_OWN_CODEWORDS if job.variant == "rlvc-own" else 5,
-        extractor=job.variant if job.variant in ("f1", "f2") else "f2",
-        saccade_frame="anchored" if job.variant in ANCHORED_VARIANTS else "image",
-        anchor_kind="registered" if job.variant == "anchored-registered" else "maximum",
+        **fig7_perception(job.variant),
         max_episodes=settings["fig7a_episodes"],
         max_iterations=settings["fig7a_iterations"],
     )

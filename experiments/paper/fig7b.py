@@ -8,13 +8,18 @@ register to (``anchor_kind="registered"``)."""
 from __future__ import annotations
 
 from experiments import train_coil
-from experiments.paper.common import Job, agent_config, recognition_run
+from experiments.paper.common import (
+    ANCHORED_VARIANTS,
+    Job,
+    agent_config,
+    fig7_perception,
+    recognition_run,
+)
 from experiments.paper.report import Report, mean_std
 from experiments.paper.runner import Figure
 
 VARIANTS = ("f1", "f2", "anchored", "anchored-registered")
 LABELS = ("f1", "f2", "f2, anchored", "f2, registered anchor")
-ANCHORED_VARIANTS = ("anchored", "anchored-registered")
 
 
 def run(job: Job) -> dict:
@@ -28,9 +33,7 @@ def run(job: Job) -> dict:
             **train_coil.RECOGNITION_DEFAULTS,
             "radius": 50,
             "n_codewords": 5,
-            "extractor": "f2" if job.variant in ANCHORED_VARIANTS else job.variant,
-            "saccade_frame": "anchored" if job.variant in ANCHORED_VARIANTS else "image",
-            "anchor_kind": "registered" if job.variant == "anchored-registered" else "maximum",
+            **fig7_perception(job.variant),
             "max_episodes": settings["fig7b_episodes"],
             "max_iterations": settings["fig7b_iterations"],
         },
