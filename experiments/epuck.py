@@ -34,7 +34,7 @@ EPUCK_AGENT_DEFAULTS = {
     "discount": 0.95,
     "epsilon": 0.2,
     "update_epsilon": 0.5,
-    "tree_fitting": "fitted-q",
+    "tree_fitting": "teacher-student",
     "fitted_leaves": 1000,
     "fitted_lambda": 0.8,
     "codebook_images": 60,
@@ -72,9 +72,11 @@ class EpuckTask:
     ``keep_best`` chooses the kept model (100: docs/epuck.md, ladder row BM; 20 before it)."""
     phase_eval_seed: int = 2000
     """Seed of the first of those starts (neither training nor the final evaluation uses them)."""
-    keep_best: bool = True
+    keep_best: bool = False
     """Keep, as model.json, the policy phase's model that did best on those starts (a
-    validation set; ties go to the later phase) instead of the last one."""
+    validation set; ties go to the later phase) instead of the last one. Off by default:
+    then the validation rollouts choose nothing (a learning curve only) and the env steps
+    a comparison counts are the learning's alone; with it, they count too."""
     walls: str = "photos"
     """What the arena's walls show: "photos" (one photo per wall) or "mosaic" (12 x 4
     distinct natural-image tiles per wall, each with its own colour gain; docs/epuck.md)."""
@@ -194,7 +196,20 @@ def rates(policy, env, starts: int, seed: int, pool=None) -> dict:
         "turn_cycle_rate": sum(ends_in_turn_cycle(r.actions) for r in timeouts) / starts,
         "mean_steps_to_goal": float(np.mean(steps)) if steps else None,
         "mean_return": float(np.mean([r.episode_return for r in rollouts])),
+        "steps": sum(r.steps for r in rollouts),
+        **foas_per_decision(rollouts),
     }
+
+
+def foas_per_decision(rollouts) -> dict:
+    """A saccade tree's FOAs read a decision over ``rollouts``' decisions, of the image and of
+    the previous images and in all (empty for a policy that reports none)."""
+    read = np.asarray([foas for r in rollouts for foas in r.foas], dtype=float).reshape(-1, 2)
+    if not len(read):
+        return {}
+    now, past = read.mean(axis=0)
+    return {"foas_per_decision": float(now + past), "image_foas_per_decision": float(now),
+            "past_foas_per_decision": float(past)}
 
 
 def evaluate(agent, starts: int, seed: int, env=None, pool=None) -> dict:

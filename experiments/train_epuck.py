@@ -35,7 +35,7 @@ from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
 from learner.jsonable import write_atomically
 from learner.pool import usable_cores
-from learner.pruning import prune
+from learner.teacher import TeacherPolicy
 from sim.arena import arena_description
 from sim.epuck import ACTION_NAMES
 
@@ -83,15 +83,17 @@ def best_score(path: Path) -> float:
 def keep_the_better(agent, best_file: Path, env, task: EpuckTask, pool=None):
     """The final (pruned) model, or the best policy phase's model, pruned, if it did better
     on the validation starts: ``(model, its phase, the final model's validation success)``.
-    Pruning never changes a greedy action (learner/pruning.py), so the snapshot's
-    validation score holds for it."""
+    Both are compared as they are kept, pruned: the best snapshot is scored again after its
+    pruning (:meth:`learner.agent.SaccadeTreeAgent.post_prune`) on the same starts."""
     final = rates(agent, env, task.phase_eval_starts, task.phase_eval_seed, pool)["success_rate"]
     data = json.loads(best_file.read_text())
-    if data["validation_success"] <= final:
-        return agent, agent.curve_[-1]["phase"], final
     best, kept_phase = SaccadeTreeAgent.from_dict(data), data["kept_phase"]
-    prune(best.tree_, best.q_table_, best.visits_)
+    if best.config.prune:
+        best.post_prune()
     best.call_iteration_, best.curve_ = None, agent.curve_
+    score = rates(best, env, task.phase_eval_starts, task.phase_eval_seed, pool)["success_rate"]
+    if score <= final:
+        return agent, agent.curve_[-1]["phase"], final
     return best, kept_phase, final
 
 
@@ -127,10 +129,13 @@ def main(argv=None) -> dict:
     if not args.resume:
         best_file.unlink(missing_ok=True)
 
+    validation_steps = 0  # env steps of the validation rollouts: they choose a model only with keep_best
+
     def phase_success(learning_agent) -> float:
-        success = rates(
-            learning_agent, env, task.phase_eval_starts, task.phase_eval_seed, training.pool
-        )["success_rate"]
+        nonlocal validation_steps
+        found = rates(learning_agent, env, task.phase_eval_starts, task.phase_eval_seed, training.pool)
+        validation_steps += found["steps"]
+        success = found["success_rate"]
         if task.keep_best and (not best_file.exists() or success >= best_score(best_file)):
             save_best(learning_agent, best_file, success)
         return success
@@ -159,6 +164,10 @@ def main(argv=None) -> dict:
         evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env, training.pool)
         final_rates = (evaluation if final is agent
                        else rates(final, env, task.eval_starts, task.eval_seed, training.pool))
+        teacher = getattr(final.growth, "teacher_", None)  # the values' own greedy policy
+        teacher_rates = None if teacher is None else rates(
+            TeacherPolicy(final, teacher), env, task.eval_starts, task.eval_seed, training.pool
+        )
     finally:
         training.close()
     decisions = sum(r["steps"] for r in agent.curve_)
@@ -175,6 +184,15 @@ def main(argv=None) -> dict:
         "training_seconds": training_seconds,
         "wall_seconds": training_seconds,
         "decisions": decisions,
+        "validation_steps": validation_steps,
+        "env_steps": decisions + (validation_steps if task.keep_best else 0),
+        "foas_per_decision": evaluation.get("foas_per_decision"),
+        "image_foas_per_decision": evaluation.get("image_foas_per_decision"),
+        "past_foas_per_decision": evaluation.get("past_foas_per_decision"),
+        "teacher_success_rate": None if teacher_rates is None else teacher_rates["success_rate"],
+        "teacher_success_interval_95": (
+            None if teacher_rates is None else teacher_rates["success_interval_95"]
+        ),
         "kept_phase": kept_phase,
         "kept_validation_success": next(
             (r["greedy_success"] for r in agent.curve_ if r["phase"] == kept_phase), None
@@ -205,6 +223,12 @@ def main(argv=None) -> dict:
         f"{task.eval_starts} starts (final model {final_rates['success_rate']:.0%}, random "
         f"{summary['random_success_rate']:.0%}) training={training_seconds / 60:.1f} min"
     )
+    print(f"reads {summary['foas_per_decision']:.2f} FOAs a decision "
+          f"({summary['image_foas_per_decision']:.2f} of the image, "
+          f"{summary['past_foas_per_decision']:.2f} of the previous ones); "
+          f"env steps {summary['env_steps']}"
+          + ("" if teacher_rates is None else
+             f"; the teacher's own greedy policy (reads the whole grid) {teacher_rates['success_rate']:.0%}"))
     if summary["log_bytes"]:
         print(f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)")
     print(f"run folder: {run.path}")

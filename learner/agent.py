@@ -48,17 +48,17 @@ from learner.events import (
     PhaseEvent,
     StepEvent,
 )
-from learner.fitted import Experience, fit, grid_points, grid_row, grid_tests
+from learner.fitted import Experience, grid_points, grid_row, grid_tests
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
+from learner.growth import GROWTHS
 from learner.history import NULL, History
 from learner.jsonable import write_atomically
-from learner.memory import LeafMemory, is_aliased, largest_mean_delta
+from learner.memory import LeafMemory
 from learner.parallel import Beside, run_phase
 from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
-from learner.refinement import best_split
-from learner.tree import EqualsTest, HistoryTest, SaccadeTree, SensorTest, Traversal
+from learner.tree import HistoryTest, SaccadeTree, SensorTest, Traversal
 
 MODEL_FORMAT = "saccade-tree-model"
 MODEL_VERSION = 1
@@ -87,6 +87,7 @@ class SaccadeTreeAgent:
         if config is not None and settings:
             raise ValueError("give either config= or keyword settings, not both")
         self.config = config if config is not None else AgentConfig(**settings)
+        self.growth = GROWTHS[self.config.tree_fitting]()  # how the tree grows (learner/growth.py)
         self.tree_: SaccadeTree | None = None
         self.anchor_references_: AnchorReferences | None = None
         self._pool = None  # the WorkerPool of the learn() call in progress, if workers > 1
@@ -157,7 +158,7 @@ class SaccadeTreeAgent:
         self._pool = self._check_pool(pool)
         last = self.curve_[-1] if self.curve_ else None
         if resume and evaluate is not None and last is not None and last["kind"] == POLICY and (
-            last.get("greedy_success") is None and self.fitted
+            last.get("greedy_success") is None and self.batch
         ):  # resumed from a checkpoint written while its evaluation waited for the next fit
             self._pending = self._frozen()
         bar = tqdm(
@@ -191,10 +192,17 @@ class SaccadeTreeAgent:
         self.memories_ = {}  # kept memory serves one learn() call (a changed env starts anew)
         self.experience_ = None  # so does a fitted tree's experience
         if self.config.prune:
-            prune(self.tree_, self.q_table_, self.visits_)
+            self.post_prune()
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
         self.call_iteration_ = None
         return self
+
+    def post_prune(self) -> int:
+        """Prune the tree (learner/pruning.py) so that no greedy action changes where the
+        visit counts cover what the agent meets: both rules for the incremental tree, whose
+        counts span the whole learn() call; only rule (2) for a batch strategy's tree, refitted
+        every phase and so counted over one policy phase only. Returns the leaves removed."""
+        return prune(self.tree_, self.q_table_, None if self.batch else self.visits_)
 
     def _check_pool(self, pool):
         """The pool to run episodes on: None for ``workers = 1``, else ``pool`` of that size."""
@@ -242,7 +250,7 @@ class SaccadeTreeAgent:
         action taken, which the history records: the greedy one, or ``choose(traversal, greedy)``
         where given (another policy on the same leaves, e.g. experiments/audit_epuck.py's bound)."""
         self._require_fitted()
-        percept = self._percept(observation)
+        percept = self.percept(observation)
         traversal = self.tree_.traverse(percept)
         action = self.q_table_.greedy(traversal.leaf)
         if choose is not None:
@@ -429,7 +437,7 @@ class SaccadeTreeAgent:
         else:
             leaves = [self.tree_.root]
         for leaf in leaves:
-            self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
+            self.tree_.nodes[leaf].candidates = self.growth.draw_candidates(self, leaf)
         self.call_iteration_ = None
         self.experience_ = None
         self.unresolved_ = set()
@@ -474,7 +482,7 @@ class SaccadeTreeAgent:
         )
         self._history = History(self.history_length())
         self.fitted_points_, self.fitted_tests_, self.fitted_past_lags_ = [], (), 0
-        if self.fitted:
+        if self.batch:
             self.fitted_points_ = grid_points(width, height, config.radius, *config.fitted_grid)
             self.fitted_past_lags_ = config.past_lags if config.n_past_candidates else 0
             self.fitted_tests_ = grid_tests(
@@ -483,12 +491,13 @@ class SaccadeTreeAgent:
             )
 
     @property
-    def fitted(self) -> bool:
-        """Whether the tree is regrown by fitted Q iteration (``tree_fitting = "fitted-q"``)."""
-        return self.config.tree_fitting == "fitted-q"
+    def batch(self) -> bool:
+        """Whether the tree is refitted from the kept experience (a batch strategy of
+        learner/growth.py): the grid is read at every decision, Q fixed in both phases."""
+        return self.growth.batch
 
     def _new_experience(self) -> Experience | None:
-        if not self.fitted:
+        if not self.batch:
             return None
         return Experience(len(self.fitted_tests_), self.config.fitted_experience)
 
@@ -497,16 +506,11 @@ class SaccadeTreeAgent:
         config = self.config
         return max(config.history_depth, config.past_lags if config.n_past_candidates else 0)
 
-    def _grid_row(self, percept: Percept) -> list[int]:
+    def grid_row(self, percept: Percept) -> list[int]:
         """What each of a fitted tree's tests reads in ``percept`` (the grid's words in a batch)."""
         return grid_row(percept, self.fitted_points_, self.fitted_past_lags_, self.fitted_tests_)
 
-    def _draw_candidates(self, leaf: int) -> tuple:
-        if self.fitted:  # a fitted tree's tests are the grid's, read into the experience
-            return ()
-        return self.candidates_.draw(self.tree_.path_tests(leaf), self.rng_)
-
-    def _percept(self, observation, history: History | None = None) -> Percept:
+    def percept(self, observation, history: History | None = None) -> Percept:
         image = self._image(observation)
         self.extractor_.check_image(image)  # uint8 H x W (x 3), else a ValueError naming it
         if image.shape != self.image_shape_:
@@ -521,52 +525,29 @@ class SaccadeTreeAgent:
 
     # -- Table I -------------------------------------------------------------------
     def _iterate(self, env, callback: CallbackList, evaluate=None) -> None:
-        """One pass of Table I's loop: tree-update phase, refinement, policy phase.
-
-        A phase that finds no aliased leaf ends learning only once Q has settled:
-        every (leaf, action) it tried has a mean TD error below
-        ``settle_tolerance``. Until then (at most ``max_settle_phases`` times)
-        another policy phase runs and the check is repeated: no aliasing is not yet a
-        learned policy (docs/algorithm.md, 'Learning').
-        """
-        config = self.config
-        n_actions = self.q_table_.n_actions
-        memories, stats = self._run_phase(env, TREE_UPDATE, callback, epsilon=config.update_epsilon)
-        if self.fitted:
-            self._fit_phase(env, stats, callback, evaluate)
-            return
-        if config.kept_items:
-            memories = self._keep(memories)
-        aliased = [
-            leaf
-            for leaf, memory in sorted(memories.items())
-            if len(memory) > config.mem_threshold and is_aliased(memory, n_actions, config.aliasing_threshold)
-        ]
-        held = sum(len(memory) for memory in memories.values())
-        n_splits = self._refine(aliased, memories)
-        self._end_phase(TREE_UPDATE, stats, callback, n_aliased=len(aliased), n_splits=n_splits,
-                        memory_items=held)
-        if n_splits:
+        """One pass of Table I's loop: a tree-update phase, the tree grown by the config's
+        strategy (learner/growth.py), a policy phase. The strategy may end learning instead
+        of the policy phase (the incremental tree once Q has settled), or ask for that phase
+        to explore at its own rate. A batch strategy's fit runs beside the last policy
+        phase's pending evaluation (:meth:`_evaluating_beside`)."""
+        memories, stats = self._run_phase(env, TREE_UPDATE, callback, epsilon=self.config.update_epsilon)
+        with self._evaluating_beside(callback, evaluate):
+            step = self.growth.update(self, memories)
+        self._end_phase(TREE_UPDATE, stats, callback, n_aliased=step.n_aliased,
+                        n_splits=step.n_splits, memory_items=step.memory_items)
+        if step.changed:
             callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
-        if not aliased:
-            q_error = max((largest_mean_delta(m, n_actions) for m in memories.values()), default=0.0)
-            if q_error < config.settle_tolerance or self.settle_rounds_ >= config.max_settle_phases:
-                self.converged_ = not self.unresolved_
-                self.finished_ = True
-                return
-            self.settle_rounds_ += 1
-            # Q-learning is off-policy: settling explores with settle_epsilon so that rarely
-            # chosen actions of every state get their values too (docs/algorithm.md, 'Learning').
-            self._policy_phase(env, callback, evaluate, epsilon=config.settle_epsilon)
-        else:
-            self._policy_phase(env, callback, evaluate)
+        if step.finished:
+            self.finished_ = True
+            return
+        self._policy_phase(env, callback, evaluate, epsilon=step.policy_epsilon)
 
     def _policy_phase(self, env, callback: CallbackList, evaluate=None, epsilon=None) -> None:
         """Table I's policy phase (lines 15-20), then ``evaluate`` if given: now, or for a
         fitted tree on workers while the next fit runs (the model stays this phase's until
         then), its record completed and its :class:`PhaseEvent` sent then."""
         _, stats = self._run_phase(env, POLICY, callback, epsilon=epsilon)
-        if evaluate is not None and self.fitted and self._pool is not None:
+        if evaluate is not None and self.batch and self._pool is not None:
             self._end_phase(POLICY, stats, callback, send=False)
             self._pending = self._frozen()
             return
@@ -599,84 +580,6 @@ class SaccadeTreeAgent:
         record["greedy_success"] = greedy
         self._pending = None
         callback.on_phase_end(_phase_event(record, clock_ns))
-
-    def _fit_phase(self, env, stats, callback: CallbackList, evaluate=None) -> None:
-        """``fitted-q``'s iteration after its tree-update phase: the tree and Q regrown from the
-        kept experience (learner/fitted.py), then a policy phase that, Q fixed, only gathers."""
-        config = self.config
-        with self._evaluating_beside(callback, evaluate):
-            self.tree_, self.q_table_ = fit(
-                self.experience_, self.fitted_tests_, self.q_table_.n_actions, config.discount,
-                config.fitted_leaves, config.fitted_min_items, config.fitted_iterations,
-                previous=(self.tree_, self.q_table_), lam=config.fitted_lambda,
-            )
-        self.visits_ = Counter()  # the new tree's leaves: reached from here on
-        self._end_phase(TREE_UPDATE, stats, callback, n_splits=self.tree_.n_leaves - 1,
-                        memory_items=len(self.experience_))
-        callback.on_tree_change(self.clock_ns_, self.tree_.to_dict())
-        self._policy_phase(env, callback, evaluate)
-
-    def _keep(self, memories: dict[int, LeafMemory]) -> dict[int, LeafMemory]:
-        """The kept memory (``kept_items``): this phase's items added to each leaf's, the
-        newest ``kept_items`` kept, every item's TD error recomputed with today's Q."""
-        kept = self.memories_
-        for leaf, memory in memories.items():
-            if leaf in kept:
-                kept[leaf].extend(memory)
-            else:
-                kept[leaf] = memory
-            kept[leaf].keep_last(self.config.kept_items)
-        worth: dict[int, float] = {}
-
-        def value(node: int) -> float:  # max_a Q at a leaf; a since-split state's children
-            if node not in worth:
-                worth[node] = self.tree_.expected(node, self.q_table_.value)
-            return worth[node]
-
-        gamma = self.config.discount
-        for leaf, memory in kept.items():
-            memory.recompute_deltas(
-                lambda action, reward, next_state, terminated, leaf=leaf: self.q_table_.td_error(
-                    leaf, action, reward, next_state, terminated, gamma, value
-                )
-            )
-        return kept
-
-    def _refine(self, aliased: list[int], memories: dict[int, LeafMemory]) -> int:
-        """Table III for every aliased leaf; returns the number of leaves split. With a kept
-        memory, an aliased leaf no candidate splits keeps its candidates until its memory is
-        full (``kept_items``), so evidence for a split can build up over phases; the memory
-        of a leaf split or given new candidates is forgotten (its items read other tests)."""
-        self.unresolved_ = set()
-        n_splits = 0
-        for leaf in aliased:
-            split = best_split(
-                memories[leaf],
-                self.q_table_.n_actions,
-                self.config.min_gain,
-                self.config.min_child_items,
-                self.config.max_p_value,
-                self.config.split_by_significance,
-                self.config.binary_splits,
-                self.config.split_criterion,
-                self.q_table_.row(leaf),
-            )
-            if split is None:
-                self.unresolved_.add(leaf)
-                if len(memories[leaf]) >= self.config.kept_items:  # else: more evidence, same tests
-                    self.tree_.nodes[leaf].candidates = self._draw_candidates(leaf)
-                    self.memories_.pop(leaf, None)
-                continue
-            self.memories_.pop(leaf, None)
-            test = self.tree_.nodes[leaf].candidates[split.candidate]
-            if split.value is not None:
-                test = EqualsTest(test, split.value)
-            children = self.tree_.split(leaf, test, split.value_counts)
-            self.q_table_.inherit(leaf, children)
-            for child in children:
-                self.tree_.nodes[child].candidates = self._draw_candidates(child)
-            n_splits += 1
-        return n_splits
 
     def _run_phase(self, env, kind: str, callback: CallbackList, epsilon: float | None = None):
         """``max_episodes`` episodes; Q-learning in a policy phase, memories in a tree-update phase.
@@ -717,9 +620,9 @@ class SaccadeTreeAgent:
         while True:
             state = traversal.leaf
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
-            if self.fitted:
-                rows.append(self._grid_row(percept))
-            gathering = kind == TREE_UPDATE and not self.fitted  # fitted-q keeps rows instead
+            if self.batch:
+                rows.append(self.grid_row(percept))
+            gathering = kind == TREE_UPDATE and not self.batch  # fitted-q keeps rows instead
             if gathering:
                 leaf = self.tree_.nodes[state]
                 values = [test.read(percept) for test in leaf.candidates]
@@ -729,10 +632,10 @@ class SaccadeTreeAgent:
             self.visits_[state] += 1
             visited.add(state)
             next_state = state if terminated else next_traversal.leaf
-            if self.fitted:
+            if self.batch:
                 actions.append(action)
                 rewards.append(reward)
-            if kind == POLICY and not self.fitted:
+            if kind == POLICY and not self.batch:
                 delta = self._q_update(state, action, reward, next_state, terminated)
             else:
                 delta = self.q_table_.td_error(
@@ -756,8 +659,8 @@ class SaccadeTreeAgent:
             if terminated or truncated:
                 break
             percept, traversal = next_percept, next_traversal
-        if self.fitted and not terminated:  # the percept the last decision led to
-            rows.append(self._grid_row(next_percept))
+        if self.batch and not terminated:  # the percept the last decision led to
+            rows.append(self.grid_row(next_percept))
         discounted = 0.0  # the returns that followed each item, from the episode's end back
         for memory, index, item_reward in reversed(items):
             discounted = item_reward + config.discount * discounted
@@ -765,19 +668,19 @@ class SaccadeTreeAgent:
         return EpisodeRecord(
             episode, kind, step, episode_return, bool(terminated and reward > 0), abs_deltas,
             visited, self.clock_ns_ - started_ns,
-            (rows, actions, rewards, bool(terminated)) if self.fitted else None,
+            (rows, actions, rewards, bool(terminated)) if self.batch else None,
         )
 
     def _first_percept(self, observation, history: History):
         """An episode's first percept and traversal (the history emptied first)."""
         history.reset()
-        return self._traverse(self._percept(observation, history))
+        return self._traverse(self.percept(observation, history))
 
     def _traverse(self, percept: Percept) -> tuple:
         """``(percept, its traversal)`` of a learning episode. A fitted tree's learning reads
         its grid first, in one batch, and the traversal finds its FOAs among those words
         (the same words as read one at a time)."""
-        if self.fitted:
+        if self.batch:
             percept.read_all(self.fitted_points_)
         return percept, self.tree_.traverse(percept, count=True)
 
@@ -789,7 +692,7 @@ class SaccadeTreeAgent:
         history.push(action, state, percept)
         if terminated:
             return float(reward), terminated, truncated, info, None, None
-        return float(reward), terminated, truncated, info, *self._traverse(self._percept(observation, history))
+        return float(reward), terminated, truncated, info, *self._traverse(self.percept(observation, history))
 
     def _q_update(self, state, action, reward, next_state, terminated) -> float:
         """Q-learning (eq. 2) with this config's rate and discount; returns ``Delta_t``."""

@@ -10,7 +10,9 @@ from learner.foa import EXTRACTORS
 from learner.qtable import SELECTIONS
 from learner.refinement import SPLIT_CRITERIA
 
-TREE_FITTINGS = ("incremental", "fitted-q")
+TREE_FITTINGS = ("incremental", "fitted-q", "teacher-student")
+#: How a teacher-student run weighs a decision in the student's extraction (learner/teacher.py).
+STUDENT_WEIGHTINGS = ("uniform", "q-gap")
 
 
 @dataclass(frozen=True)
@@ -108,9 +110,12 @@ class AgentConfig:
     them in their episodes (``utile-return``)."""
     tree_fitting: str = "incremental"
     """How the tree grows: a split at a time where a phase's TD errors show aliasing
-    (``incremental``, Table I), or regrown whole after each tree-update phase by fitted Q
-    iteration on the run's kept experience (``fitted-q``, learner/fitted.py, docs/algorithm.md
-    'Fitted trees'; then Q is not learned online and policy phases only gather)."""
+    (``incremental``, Table I), or regrown whole after each tree-update phase from the run's
+    kept experience: by fitted Q iteration with one regression tree (``fitted-q``,
+    learner/fitted.py, docs/algorithm.md 'Fitted trees'), or extracted from the values of an
+    extra-trees ensemble fitted the same way (``teacher-student``, learner/teacher.py,
+    docs/algorithm.md 'Teacher and student'); for both, Q is not learned online and policy
+    phases only gather (learner/growth.py has one strategy a value)."""
     fitted_grid: tuple = (8, 6)
     """``fitted-q``: the FOA centres the kept experience reads, columns x rows over the image;
     with ``n_past_candidates`` the same FOAs of the ``past_lags`` previous percepts too, and
@@ -123,6 +128,21 @@ class AgentConfig:
     """``fitted-q``: rounds of targets and regrown trees per fit (warm-started from the last fit)."""
     fitted_lambda: float = 0.0
     """``fitted-q``: the lambda of the targets' lambda-returns (Q(lambda)); 0: one-step targets."""
+    teacher_trees: int = 30
+    """``teacher-student``: trees of the teacher's extra-trees ensemble."""
+    teacher_rounds: int = 3
+    """``teacher-student``: rounds of fitted Q iteration per fit, the first bootstrapping on
+    the acting tree's values."""
+    teacher_min_leaf: int = 5
+    """``teacher-student``: decisions an extra-tree's leaf holds at least."""
+    teacher_max_features: float = 0.3
+    """``teacher-student``: share of the tests an extra-tree's split draws from."""
+    teacher_jobs: int = 2
+    """``teacher-student``: threads that fit the teacher's trees (the same teacher for any
+    number)."""
+    student_weighting: str = "uniform"
+    """``teacher-student``: each decision's weight in the student's extraction: ``uniform``, or
+    its Q gap ``max_a Q - min_a Q`` (``q-gap``, VIPER's)."""
     fitted_experience: int = 100_000
     """``fitted-q``: decisions kept, the newest (395 bytes each for the 97 tests of the
     e-puck's grid and memory: 40 MB at 100 000)."""
@@ -182,6 +202,10 @@ class AgentConfig:
             "fitted_min_items",
             "fitted_iterations",
             "fitted_experience",
+            "teacher_trees",
+            "teacher_rounds",
+            "teacher_min_leaf",
+            "teacher_jobs",
         )
         for name in positive_ints:
             value = getattr(self, name)
@@ -238,14 +262,22 @@ class AgentConfig:
             )
         if self.tree_fitting not in TREE_FITTINGS:
             raise ValueError(f"tree_fitting must be one of {TREE_FITTINGS}, got {self.tree_fitting!r}")
-        if self.tree_fitting == "fitted-q" and (
+        if self.tree_fitting != "incremental" and (
             self.saccade_frame != "image" or self.binary_splits or self.root_on_previous_action
         ):
             raise ValueError(
-                "tree_fitting='fitted-q' grows multiway splits on image-locked FOAs from a single "
+                f"tree_fitting={self.tree_fitting!r} grows multiway splits on image-locked FOAs from a single "
                 "root: use it with saccade_frame='image', binary_splits=False, "
                 "root_on_previous_action=False, or set tree_fitting='incremental' "
                 "(--tree-fitting incremental)"
+            )
+        if not 0 < self.teacher_max_features <= 1:
+            raise ValueError(
+                f"teacher_max_features must be a share in (0, 1], got {self.teacher_max_features!r}"
+            )
+        if self.student_weighting not in STUDENT_WEIGHTINGS:
+            raise ValueError(
+                f"student_weighting must be one of {STUDENT_WEIGHTINGS}, got {self.student_weighting!r}"
             )
         if not 0 <= self.fitted_lambda <= 1:
             raise ValueError(f"fitted_lambda must be in [0, 1], got {self.fitted_lambda!r}")

@@ -22,6 +22,7 @@ class Rollout:
     collision: bool  # ended with a negative terminal reward
     infos: tuple  # info before each decision
     actions: tuple
+    foas: tuple = ()  # a tree's (image FOAs, past-image FOAs) read at each decision
 
 
 def greedy_rollout(agent, env, reset_options=None, seed=None, max_steps=200) -> Rollout:
@@ -31,9 +32,14 @@ def greedy_rollout(agent, env, reset_options=None, seed=None, max_steps=200) -> 
         agent.check_env(env)
     observation, info = env.reset(seed=seed, options=reset_options)
     agent.begin_episode()
-    infos, actions, total, reward, terminated = [], [], 0.0, 0.0, False
+    infos, actions, foas, total, reward, terminated = [], [], [], 0.0, 0.0, False
+    tree = getattr(agent, "tree_", None)
     for _ in range(max_steps):
-        action = agent.act(observation)
+        if tree is not None:  # a saccade tree: what each decision read too
+            traversal, action = agent.decide(observation)
+            foas.append(tree.foas_read(traversal))
+        else:
+            action = agent.act(observation)
         infos.append(info)
         actions.append(action)
         observation, reward, terminated, truncated, info = env.step(action)
@@ -47,6 +53,7 @@ def greedy_rollout(agent, env, reset_options=None, seed=None, max_steps=200) -> 
         bool(terminated and reward < 0),
         tuple(infos),
         tuple(actions),
+        tuple(foas),
     )
 
 

@@ -301,17 +301,45 @@ class _Grower:
             at = (np.arange(k)[:, None], np.arange(n_columns)[None, :], per_value.argmax(axis=2))
             counts[at] += moved_counts
             sums[at] += moved_sums
-        # squared error about each child's per-action means: sum y^2 - sum_cells S^2 / C
-        explained = (sums**2 / np.maximum(counts, 1.0)).sum(axis=(2, 3))
-        parent_sums = sums[:, 0].sum(axis=1)  # any column's cells hold every decision
-        parent_counts = counts[:, 0].sum(axis=1)
-        before = (parent_sums**2 / np.maximum(parent_counts, 1.0)).sum(axis=1)
+        explained, before = self._explained(sums, counts)
         splits = (per_value >= max(self.min_items, 1)).sum(axis=2) >= 2
         gains = np.where(splits, explained - before[:, None], 0.0)
         columns = gains.argmax(axis=1)
         for index, gain, column in zip(scored, gains[np.arange(k), columns], columns, strict=True):
             found[index] = (float(gain), int(column) if gain > 0 else -1)
         return found
+
+
+    @staticmethod
+    def _explained(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What each split (group x column) explains and what each group's leaf explains, as
+        ``sum_cells S^2 / C`` (the squared error about each child's per-action means is then
+        ``sum y^2`` less it); ``sums`` and ``counts`` are the (value, action) cells'."""
+        explained = (sums**2 / np.maximum(counts, 1.0)).sum(axis=(2, 3))
+        parent_sums = sums[:, 0].sum(axis=1)  # any column's cells hold every decision
+        parent_counts = counts[:, 0].sum(axis=1)
+        before = (parent_sums**2 / np.maximum(parent_counts, 1.0)).sum(axis=1)
+        return explained, before
+
+
+class LabelGrower(_Grower):
+    """One classification tree with the Saccade-Tree's multiway splits, grown best first by
+    the weighted Gini decrease: the student of :mod:`learner.teacher` (VIPER's extraction,
+    Bastani et al. 2018). ``labels`` take the place of the actions and the weights that of
+    the targets, so a (value, label) cell sums the weights of its decisions; a child's Gini
+    impurity times its weight ``W`` is ``W - sum_k W_k^2 / W``."""
+
+    def __init__(self, values: np.ndarray, labels: np.ndarray, n_labels: int,
+                 max_leaves: int, min_items: int):
+        super().__init__(values, labels, n_labels, max_leaves, min_items)
+
+    @staticmethod
+    def _explained(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        weights = sums.sum(axis=3)  # groups x columns x values
+        explained = ((sums**2).sum(axis=3) / np.maximum(weights, 1e-12)).sum(axis=2)
+        parent = sums[:, 0].sum(axis=1)  # groups x labels
+        before = (parent**2).sum(axis=1) / np.maximum(parent.sum(axis=1), 1e-12)
+        return explained, before
 
 
 def targets(experience: Experience, next_values: np.ndarray, discount: float,
@@ -341,19 +369,21 @@ def fit(experience: Experience, tests: tuple, n_actions: int, discount: float, m
     ``(tree, q_table)``, whose values give the first targets (a warm start); without it they
     are the rewards alone."""
     grower = _Grower(experience.rows, experience.actions, n_actions, max_leaves, min_items)
-
-    def next_values(tree: SaccadeTree, q_table: QTable) -> np.ndarray:
-        """``max_a Q(s', a)`` of each decision's next percept, through ``tree``."""
-        worth = np.zeros(max(tree.nodes) + 1)
-        for leaf in tree.leaves():
-            worth[leaf] = q_table.value(leaf)
-        return worth[leaves_of(tree, tests, experience.next_rows)]
-
-    values = np.zeros(len(experience)) if previous is None else next_values(*previous)
+    values = (np.zeros(len(experience)) if previous is None
+              else tree_values(*previous, tests, experience.next_rows))
     for _ in range(iterations):
-        tree, q_table = _to_tree(grower.grow(targets(experience, values, discount, lam)), tests, n_actions)
-        values = next_values(tree, q_table)
+        tree, q_table = to_tree(grower.grow(targets(experience, values, discount, lam)), tests, n_actions)
+        values = tree_values(tree, q_table, tests, experience.next_rows)
     return tree, q_table
+
+
+def tree_values(tree: SaccadeTree, q_table: QTable, tests: tuple, rows: np.ndarray) -> np.ndarray:
+    """``max_a Q(s, a)`` of each row of test values, through ``tree`` (e.g. of each
+    decision's next percept: the values its targets bootstrap on)."""
+    worth = np.zeros(max(tree.nodes) + 1)
+    for leaf in tree.leaves():
+        worth[leaf] = q_table.value(leaf)
+    return worth[leaves_of(tree, tests, rows)]
 
 
 def leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> np.ndarray:
@@ -372,7 +402,7 @@ def leaves_of(tree: SaccadeTree, tests: tuple, rows: np.ndarray) -> np.ndarray:
     return reached
 
 
-def _to_tree(nodes: list[_Node], tests: tuple, n_actions: int) -> tuple[SaccadeTree, QTable]:
+def to_tree(nodes: list[_Node], tests: tuple, n_actions: int) -> tuple[SaccadeTree, QTable]:
     tree, q_table = SaccadeTree(), QTable(n_actions)
     ids = {0: tree.root}
     for index, node in enumerate(nodes):

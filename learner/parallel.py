@@ -73,7 +73,7 @@ class EpisodeOutcome:
 def run_phase(agent, pool, env, kind: str, callback: CallbackList, epsilon: float):
     """One phase of ``kind`` on ``pool``: ``(memories, PhaseStats)`` as ``agent._run_phase``."""
     pool.load(agent)
-    if kind == TREE_UPDATE or agent.fitted:  # Q fixed: independent episodes
+    if kind == TREE_UPDATE or agent.batch:  # Q fixed: independent episodes
         return _independent_phase(agent, pool, env, kind, callback, epsilon)
     return _side_by_side_phase(agent, pool, callback, epsilon)
 
@@ -291,10 +291,21 @@ def _rollout_task(worker, policy, seed, max_steps):
                           max_steps=max_steps)
 
 
+def _hold_task(worker, policy) -> None:
+    policy.agent = worker.agent
+    worker.held = policy
+
+
+def _held_rollout_task(worker, seed, max_steps):
+    return greedy_rollout(worker.held, worker.env, seed=seed, max_steps=max_steps)
+
+
 def greedy_rollouts(policy, env, seeds, max_steps: int, pool=None) -> list:
     """:func:`learner.evaluation.greedy_rollout` of ``policy`` from each seed, in order.
 
     With a pool they run on its workers: a fitted agent is sent to them first; another
+    policy that perceives through an agent (``policy.agent``, ``perceives_through_agent``: a
+    :class:`learner.teacher.TeacherPolicy`) is sent once, beside that agent; any other
     policy must be picklable and must draw the same actions for a start whichever
     episodes it ran before (``policy.at_episode(i)`` gives it as it is at start ``i``)."""
     seeds = [int(seed) for seed in seeds]
@@ -303,6 +314,10 @@ def greedy_rollouts(policy, env, seeds, max_steps: int, pool=None) -> list:
     if hasattr(policy, "to_dict") and hasattr(policy, "tree_"):
         pool.load(policy)
         tasks = [(_rollout_task, (None, seed, max_steps)) for seed in seeds]
+    elif getattr(policy, "perceives_through_agent", False):  # the agent, then the policy, sent once
+        pool.load(policy.agent)
+        pool.broadcast(_hold_task, policy)
+        tasks = [(_held_rollout_task, (seed, max_steps)) for seed in seeds]
     else:
         tasks = [(_rollout_task, (policy.at_episode(i), seed, max_steps)) for i, seed in enumerate(seeds)]
     return list(pool.imap(tasks))

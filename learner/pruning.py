@@ -1,16 +1,20 @@
 """Post-pruning (end of Table I, section II.B; docs/algorithm.md, 'Pruning').
 
-Two rules, applied bottom-up, neither of which changes the greedy action of any
-state the agent still meets:
+Two rules, applied bottom-up:
 
 1. **Unreached leaves** (``visits`` given): a leaf that no image reached during
    the last learning run is removed with its edge; after a perturbation
    (section III.D) this is what drops the leaf that only the old image reached.
-   The root and the last child of a node are kept.
+   The root and the last child of a node are kept. An image that would have
+   reached such a leaf goes to the most-visited sibling instead, so its greedy
+   action may change: the rule keeps every action only where ``visits`` count
+   everything the agent meets (the incremental tree's whole learn() call; not a
+   tree refitted every phase, whose counts span one phase:
+   :meth:`learner.agent.SaccadeTreeAgent.post_prune`).
 2. **Same greedy action**: an internal node whose leaves all have the same
    greedy action collapses into one leaf whose Q row is the visit-weighted mean
    of theirs. A weighted mean of rows that share their (first) argmax keeps it,
-   so no greedy action changes.
+   so no greedy action of any image changes.
 
 A subtree holding a node that a state-history test uses as a child key is not
 collapsed, so those tests keep their meaning.

@@ -381,6 +381,20 @@ class SaccadeTree:
             visited.append(node.id)
         return Traversal(node.id, tuple(scanpath), tuple(words), tuple(visited))
 
+    def foas_read(self, traversal: Traversal) -> tuple[int, int]:
+        """The FOAs a decision read on its path: ``(of the image, of past images)``
+        (a past image's word is read once, at its own decision, and memoised; it is
+        counted here at every decision whose path tests it)."""
+        now = past = 0
+        for node_id in traversal.nodes[:-1]:
+            test = self.nodes[node_id].test
+            test = test.test if isinstance(test, EqualsTest) else test
+            if isinstance(test, PastSaccadeTest):
+                past += 1
+            elif saccade_of(test) is not None:
+                now += 1
+        return now, past
+
     # -- growth and pruning --------------------------------------------------------
     def split(self, leaf_id: int, test, value_counts: dict[int, int]) -> list[int]:
         """Turn a leaf into an internal node testing ``test``, one child per observed value.

@@ -180,7 +180,7 @@ def test_a_grid_row_is_what_each_of_the_grids_tests_reads():
         percept, traversal = agent._first_percept(observation, agent._history)
         rows = []
         for _ in range(2):
-            rows.append(agent._grid_row(percept))
+            rows.append(agent.grid_row(percept))
             assert rows[-1] == [test.read(percept) for test in agent.fitted_tests_]
             _, terminated, _, _, percept, traversal = agent._advance(
                 env, agent._history, percept, traversal.leaf, 0
