@@ -6,7 +6,7 @@
 
 Sections: ``perception`` and ``foa-bound`` (:mod:`benchmarks.perception`),
 ``foa-margin`` (:mod:`benchmarks.foa_margin`), ``throughput`` (:mod:`benchmarks.learning`), ``memory``
-(:mod:`benchmarks.memory`). Each target (docs/performance.md, 'Results') is printed PASS or FAIL.
+(:mod:`benchmarks.memory`), ``decision-cost`` (:mod:`benchmarks.decision_cost`). Each target (docs/performance.md, 'Results') is printed PASS or FAIL.
 The machine (CPU model, cores, load, library versions) is described in the
 output and the JSON, because every number depends on it; docs/performance.md
 explains the measurements.
@@ -23,7 +23,7 @@ import time
 import traceback
 from pathlib import Path
 
-SECTIONS = ("perception", "foa-bound", "foa-margin", "throughput", "memory")
+SECTIONS = ("perception", "foa-bound", "foa-margin", "throughput", "memory", "decision-cost")
 DEFAULT_JSON = Path("runs") / "benchmarks.json"
 
 
@@ -111,9 +111,10 @@ def print_table(results: dict) -> None:
         print(f"  {verdict}  {item['check']}: {format_value(item['value'])} (target {item['target']})")
 
 
-def run(sections=SECTIONS, quick: bool = False) -> dict:
-    """Run the chosen sections; returns ``{"machine", "quick", "rows", "checks", "notes", "data"}``."""
-    from benchmarks import foa_margin, learning, memory, perception
+def run(sections=SECTIONS, quick: bool = False, model=None) -> dict:
+    """Run the chosen sections; returns ``{"machine", "quick", "rows", "checks", "notes", "data"}``;
+    ``model`` is the model file the decision-cost section times."""
+    from benchmarks import decision_cost, foa_margin, learning, memory, perception
 
     unknown = sorted(set(sections) - set(SECTIONS))
     if unknown:
@@ -133,6 +134,8 @@ def run(sections=SECTIONS, quick: bool = False) -> dict:
         parts.append(("throughput", lambda: learning.run(quick, epuck_available)))
     if "memory" in sections:
         parts.append(("memory", lambda: memory.run(quick, epuck_available)))
+    if "decision-cost" in sections:
+        parts.append(("decision-cost", lambda: decision_cost.run(quick, model)))
     for name, function in parts:
         started = time.perf_counter()
         try:
@@ -145,6 +148,7 @@ def run(sections=SECTIONS, quick: bool = False) -> dict:
         results["rows"] += part["rows"]
         results["checks"] += part["checks"]
         results["data"][name] = part["data"]
+        results["notes"] += part.get("notes", [])
     results["machine"]["load_average_at_end"] = list(os.getloadavg())
     return results
 
@@ -156,8 +160,11 @@ def main(argv=None) -> dict:
                         help=f"where to write the results (default {DEFAULT_JSON}, relative to the cwd)")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS),
                         help="which sections to run (default all)")
+    parser.add_argument("--model", type=Path, default=None,
+                        help="the model the decision-cost section times (default: runs/epuck/model.json "
+                        "if present, else a CI-sized one trained first)")
     args = parser.parse_args(argv)
-    results = run(args.sections, args.quick)
+    results = run(args.sections, args.quick, args.model)
     print_table(results)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=1, default=float))

@@ -14,6 +14,7 @@ COMMANDS = {
     "eval-epuck": "eval_epuck",
     "audit-epuck": "audit_epuck",
     "probe-epuck": "probe_epuck",
+    "tradeoff-epuck": "tradeoff_epuck",
     "epuck-baselines": "epuck_baselines",
     "epuck-video": "epuck_video",
     "epuck-pictures": "epuck_pictures",

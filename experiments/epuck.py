@@ -20,7 +20,8 @@ from sim.arena import WALL_STYLES
 from sim.epuck import TURN_LEFT, TURN_RIGHT
 
 #: The e-puck's settings where they differ from the gridworld's (docs/epuck.md, 'Training',
-#: explains them): fitted trees on colour words (ladder row BL). The incremental tree's own
+#: explains them): on colour words, values from an extra-trees teacher and one multiway tree
+#: extracted to act (ladder row CA); ``tree_fitting="fitted-q"`` is row BM's. The incremental tree's own
 #: settings (q, the split test, settling) stay those its rows were measured with, for runs
 #: with ``tree_fitting="incremental"``.
 EPUCK_AGENT_DEFAULTS = {

@@ -118,8 +118,12 @@ class CameraFrames(gymnasium.ObservationWrapper):
         self._stack: list[np.ndarray] = []
 
     def reset(self, **kwargs):
-        self._stack = []
+        self.forget()
         return super().reset(**kwargs)
+
+    def forget(self) -> None:
+        """Drop the stacked frames: the next image fills the stack (an episode's start)."""
+        self._stack = []
 
     def observation(self, observation) -> np.ndarray:
         small = cv2.resize(observation["image"], self.size, interpolation=cv2.INTER_AREA)

@@ -1,14 +1,17 @@
 #!/usr/bin/env python
 """The main job: an e-puck learns with Saccade-Tree to reach the goal box (paper Fig. 8).
 
-Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (fitted trees,
-docs/epuck.md, 'Training') it runs on 2 cores, with two worker processes, in 4 to 8
-minutes depending on the machine (timings in docs/performance.md, 'Fitted trees'), evaluating the greedy policy from
-100 validation starts after every policy phase, then evaluates the kept and the final model
-from 200 held-out start poses beside a random policy (docs/epuck.md has the results). The
-run folder holds config.json, checkpoint.json (after every iteration), best.json (the best
-policy phase's model so far), model.json (the kept model), final_model.json (the last
-phase's, where it is another), summary.json, tree.png (the tree's top, folded), tree.html
+Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (teacher and
+student: values from an extra-trees ensemble, one saccade tree extracted to act;
+docs/epuck.md, 'Training') it runs on 2 cores, with two worker processes, in about 7
+minutes (docs/epuck.md, 'Training'), evaluating the greedy policy from 100 validation
+starts after every policy phase (a learning curve: with the defaults they choose nothing),
+then evaluates the model from 200 held-out start poses beside a random policy and the
+teacher's own greedy policy, and reports the FOAs the tree reads a decision. The run folder
+holds config.json, checkpoint.json (after every iteration), model.json (the last phase's
+model; with --keep-best the best policy phase's on the validation starts, best.json that
+model so far and final_model.json the last phase's), summary.json, tree.png (the tree's
+top, folded), tree.html
 (the whole tree to explore in a browser), scanpaths.png, learning_curve.png and log.mcap;
 the summary prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 

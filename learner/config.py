@@ -13,6 +13,8 @@ from learner.refinement import SPLIT_CRITERIA
 TREE_FITTINGS = ("incremental", "fitted-q", "teacher-student")
 #: How a teacher-student run weighs a decision in the student's extraction (learner/teacher.py).
 STUDENT_WEIGHTINGS = ("uniform", "q-gap")
+#: The tests of a teacher-student run's acting tree: a child per word, or one word against the rest.
+STUDENT_SPLITS = ("multiway", "binary")
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,10 @@ class AgentConfig:
     student_weighting: str = "uniform"
     """``teacher-student``: each decision's weight in the student's extraction: ``uniform``, or
     its Q gap ``max_a Q - min_a Q`` (``q-gap``, VIPER's)."""
+    student_splits: str = "multiway"
+    """``teacher-student``: the acting tree's tests: a child per word read (``multiway``, the
+    paper's split), or "FOA ``i`` shows word ``w``" against the rest (``binary``, a binary
+    decision tree on one-hot words; ``fitted_leaves`` bounds its leaves too)."""
     fitted_experience: int = 100_000
     """``fitted-q``: decisions kept, the newest (395 bytes each for the 97 tests of the
     e-puck's grid and memory: 40 MB at 100 000)."""
@@ -274,6 +280,10 @@ class AgentConfig:
         if not 0 < self.teacher_max_features <= 1:
             raise ValueError(
                 f"teacher_max_features must be a share in (0, 1], got {self.teacher_max_features!r}"
+            )
+        if self.student_splits not in STUDENT_SPLITS:
+            raise ValueError(
+                f"student_splits must be one of {STUDENT_SPLITS}, got {self.student_splits!r}"
             )
         if self.student_weighting not in STUDENT_WEIGHTINGS:
             raise ValueError(

@@ -208,7 +208,7 @@ class TeacherStudent(FittedQIteration):
         q = teacher.fit(experience, warm, seed=int(agent.rng_.integers(2**31 - 1)))
         agent.tree_, agent.q_table_ = extract(
             experience, q, tests, config.fitted_leaves, config.fitted_min_items,
-            config.student_weighting,
+            config.student_weighting, config.student_splits, seed=config.seed,
         )
         self.teacher_ = teacher
         return self._refitted(agent)

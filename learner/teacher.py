@@ -14,7 +14,8 @@ NeurIPS 2018, "Verifiable Reinforcement Learning via Policy Extraction"):
   rewards far in a few rounds. It learns; it never acts in an evaluation of the tree.
 - the **student**, :func:`extract`, is the one saccade tree that acts: the Saccade-Tree's
   multiway splits grown best first by the Gini decrease of the teacher's greedy actions
-  on the kept experience (:class:`learner.fitted.LabelGrower`), each decision weighted
+  on the kept experience (:class:`learner.fitted.LabelGrower`; or binary "FOA ``i``
+  shows word ``w``" tests, scikit-learn's CART), each decision weighted
   uniformly or by its Q gap ``max_a Q - min_a Q`` (VIPER's weight, so that leaves go where
   the action matters). Its leaves' Q rows are the teacher's mean Q over their decisions.
   A decision reads only the FOAs on its path.
@@ -28,12 +29,14 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.ensemble import ExtraTreesRegressor
+from sklearn.preprocessing import OneHotEncoder
+from sklearn.tree import DecisionTreeClassifier
 
-from learner.config import STUDENT_WEIGHTINGS
+from learner.config import STUDENT_SPLITS, STUDENT_WEIGHTINGS
 from learner.fitted import Experience, LabelGrower, targets, to_tree
 from learner.history import NULL, History
 from learner.qtable import QTable
-from learner.tree import SaccadeTree
+from learner.tree import EqualsTest, SaccadeTree
 
 
 class EnsembleTeacher:
@@ -84,19 +87,54 @@ class EnsembleTeacher:
 
 
 def extract(experience: Experience, q: np.ndarray, tests: tuple, max_leaves: int,
-            min_items: int, weighting: str = "uniform") -> tuple[SaccadeTree, QTable]:
-    """The student: a multiway saccade tree grown to imitate the greedy actions of ``q``
-    (the teacher's ``Q(s, .)`` of each of ``experience``'s decisions), weighted by
-    ``weighting``; each leaf's Q row is the mean of ``q`` over its decisions."""
+            min_items: int, weighting: str = "uniform", splits: str = "multiway",
+            seed: int = 0) -> tuple[SaccadeTree, QTable]:
+    """The student: a saccade tree grown to imitate the greedy actions of ``q`` (the
+    teacher's ``Q(s, .)`` of each of ``experience``'s decisions), each decision weighted by
+    ``weighting``; each leaf's Q row is the mean of ``q`` over its decisions. ``splits``:
+    a child per word read (``multiway``, the Saccade-Tree's), or "test ``i`` reads ``w``"
+    against the rest (``binary``: scikit-learn's CART on the one-hot tests, best first,
+    its ties broken by ``seed``; the tree's tests are then :class:`EqualsTest`)."""
     if weighting not in STUDENT_WEIGHTINGS:
         raise ValueError(f"weighting must be one of {STUDENT_WEIGHTINGS}, got {weighting!r}")
+    if splits not in STUDENT_SPLITS:
+        raise ValueError(f"splits must be one of {STUDENT_SPLITS}, got {splits!r}")
     n_actions = q.shape[1]
     labels = q.argmax(axis=1)
     weights = np.ones(len(q)) if weighting == "uniform" else q.max(axis=1) - q.min(axis=1)
+    if splits == "binary":
+        return _binary_student(experience.rows, labels, weights, q, tests, max_leaves,
+                               min_items, seed)
     nodes = LabelGrower(experience.rows, labels, n_actions, max_leaves, min_items).grow(weights)
     for node in nodes:
         node.q = q[node.items].mean(axis=0)
     return to_tree(nodes, tests, n_actions)
+
+
+def _binary_student(rows, labels, weights, q, tests, max_leaves, min_items, seed):
+    """CART on the one-hot tests (a column per (test, value) read), as a saccade tree of
+    equals tests: sklearn's left child (the column is 0) is the tree's child 0."""
+    encoder = OneHotEncoder(handle_unknown="ignore")
+    features = encoder.fit_transform(rows)
+    cart = DecisionTreeClassifier(max_leaf_nodes=max(max_leaves, 2), min_samples_leaf=min_items,
+                                  random_state=seed)
+    cart.fit(features, labels, sample_weight=weights)
+    pairs = [(column, int(value)) for column, values in enumerate(encoder.categories_)
+             for value in values]
+    grown, leaf_of = cart.tree_, cart.apply(features)
+    tree, q_table = SaccadeTree(), QTable(q.shape[1])
+    stack = [(0, tree.root)]
+    while stack:
+        node, node_id = stack.pop()
+        left, right = grown.children_left[node], grown.children_right[node]
+        if left == -1:  # a leaf
+            q_table.row(node_id)[:] = q[leaf_of == node].mean(axis=0)
+            continue
+        column, value = pairs[grown.feature[node]]
+        counts = {0: int(grown.n_node_samples[left]), 1: int(grown.n_node_samples[right])}
+        other, equal = tree.split(node_id, EqualsTest(tests[column], value), counts)
+        stack += [(left, other), (right, equal)]
+    return tree, q_table
 
 
 class TeacherPolicy:

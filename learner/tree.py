@@ -382,18 +382,18 @@ class SaccadeTree:
         return Traversal(node.id, tuple(scanpath), tuple(words), tuple(visited))
 
     def foas_read(self, traversal: Traversal) -> tuple[int, int]:
-        """The FOAs a decision read on its path: ``(of the image, of past images)``
-        (a past image's word is read once, at its own decision, and memoised; it is
-        counted here at every decision whose path tests it)."""
-        now = past = 0
+        """The distinct FOAs a decision read on its path: ``(of the image, of past images)``.
+        A FOA tested twice on a path (a binary tree's tests of two of its words) is read
+        once; a past image's FOA is counted at every decision whose path tests it."""
+        now, past = set(), set()
         for node_id in traversal.nodes[:-1]:
             test = self.nodes[node_id].test
             test = test.test if isinstance(test, EqualsTest) else test
             if isinstance(test, PastSaccadeTest):
-                past += 1
+                past.add(test)
             elif saccade_of(test) is not None:
-                now += 1
-        return now, past
+                now.add(test)
+        return len(now), len(past)
 
     # -- growth and pruning --------------------------------------------------------
     def split(self, leaf_id: int, test, value_counts: dict[int, int]) -> list[int]:

@@ -153,23 +153,34 @@ def test_fitted_settings_are_checked():
         AgentConfig(fitted_leaves=0)
 
 
-def test_a_fitted_tree_never_reads_the_pose_while_it_learns():
+@pytest.mark.parametrize("fitting", ["fitted-q", "teacher-student"])
+def test_a_fitted_tree_never_reads_the_pose_while_it_learns(fitting):
     """The e-puck's true pose is in ``info`` (for the audit's report); replacing it by noise
-    while a fitted tree learns changes nothing of what is learned."""
+    while a fitted tree learns (or a teacher and its student) changes nothing of what is
+    learned, nor what the teacher's own greedy policy does."""
     from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
+    from learner.evaluation import greedy_rollout
+    from learner.teacher import TeacherPolicy
     from tests.test_audit_epuck import NoisyPose
 
     settings = {
         **EPUCK_AGENT_DEFAULTS, "max_episodes": 3, "max_iterations": 2, "codebook_images": 10,
-        "seed": 4, "tree_fitting": "fitted-q", "root_on_previous_action": False,
+        "seed": 4, "tree_fitting": fitting, "root_on_previous_action": False,
         "n_past_candidates": 1, "fitted_grid": (3, 2), "fitted_min_items": 2, "fitted_lambda": 0.8,
+        "teacher_trees": 5, "teacher_jobs": 1, "prune": False,
     }  # fmt: skip
     task = EpuckTask(max_episode_steps=12)
     true = SaccadeTreeAgent(**settings).learn(task.make_env())
-    noisy = SaccadeTreeAgent(**settings).learn(NoisyPose(task.make_env(), 0))
+    noisy_env = NoisyPose(task.make_env(), 0)
+    noisy = SaccadeTreeAgent(**settings).learn(noisy_env)
     assert true.tree_.n_leaves > 1
     assert noisy.to_dict()["tree"] == true.to_dict()["tree"]
     assert noisy.to_dict()["q_table"] == true.to_dict()["q_table"]
+    if fitting == "teacher-student":
+        teachers = (TeacherPolicy(true, true.growth.teacher_), TeacherPolicy(noisy, noisy.growth.teacher_))
+        acted = [greedy_rollout(teacher, env, seed=7).actions
+                 for teacher, env in zip(teachers, (task.make_env(), noisy_env), strict=True)]
+        assert acted[0] == acted[1]
 
 
 def test_a_grid_row_is_what_each_of_the_grids_tests_reads():

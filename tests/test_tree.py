@@ -1,6 +1,7 @@
 """The tree: traversal, scanpaths, history tests, the unseen-value rule, numbering, pruning."""
 
 import itertools
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -84,6 +85,7 @@ def test_corrupt_tree_dict_is_refused():
 
 def test_pruning_collapses_agreeing_leaves_and_never_changes_a_greedy_action():
     rng = np.random.default_rng(0)
+    unreached = 0  # leaves rule (1) was offered to drop
     for trial in range(20):
         tree = SaccadeTree()
         q_table = QTable(3)
@@ -99,16 +101,29 @@ def test_pruning_collapses_agreeing_leaves_and_never_changes_a_greedy_action():
         for leaf in tree.leaves():
             q_table.rows[leaf] = rng.choice([0.0, 0.5, 1.0], size=3) + rng.normal(0, 1e-3, 3) * (trial % 2)
         percepts = [FakePercept({(x, 0): w[x] for x in range(4)}) for w in itertools.product(range(3), repeat=4)]
-        before = [q_table.greedy(tree.traverse(p).leaf) for p in percepts]
+        reached = [tree.traverse(p).leaf for p in percepts]
+        before = [q_table.greedy(leaf) for leaf in reached]
         n_before = tree.n_leaves
-        prune(tree, q_table)
+        # rule (1) too, on real counts in half the trials: the leaves some images reached,
+        # the others never; only the images that reached a counted leaf keep their action
+        visits = None
+        if trial >= 10:
+            counted = Counter(leaf for leaf in reached if rng.random() < 0.5)
+            visits = {leaf: counted.get(leaf, 0) for leaf in tree.leaves()}
+            unreached += sum(count == 0 for count in visits.values())
+        prune(tree, q_table, visits)
         after = [q_table.greedy(tree.traverse(p).leaf) for p in percepts]
-        assert after == before
+        if visits is None:
+            assert after == before
+        else:
+            kept = [i for i, leaf in enumerate(reached) if visits[leaf] > 0]
+            assert kept and [after[i] for i in kept] == [before[i] for i in kept]
         assert tree.n_leaves <= n_before
         for node in tree.nodes.values():  # nothing left that agrees everywhere
             if not node.is_leaf:
                 greedy = {q_table.greedy(n) for n in tree.subtree(node.id) if tree.nodes[n].is_leaf}
                 assert len(greedy) > 1
+    assert unreached > 0
 
 
 def test_pruning_drops_leaves_no_image_reached():
