@@ -188,7 +188,10 @@ def main(argv=None) -> dict:
         "wall_seconds": training_seconds,
         "decisions": decisions,
         "validation_steps": validation_steps,
-        "env_steps": decisions + (validation_steps if task.keep_best else 0),
+        # every env step the learning took: the codebook's random walk (a step an image),
+        # the phases' decisions and, where they chose the kept model, the validation rollouts
+        "env_steps": (agent.config.codebook_images + decisions
+                      + (validation_steps if task.keep_best else 0)),
         "foas_per_decision": evaluation.get("foas_per_decision"),
         "image_foas_per_decision": evaluation.get("image_foas_per_decision"),
         "past_foas_per_decision": evaluation.get("past_foas_per_decision"),
