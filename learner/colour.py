@@ -62,29 +62,20 @@ def gradient_features(lightness: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.array([*histogram, magnitude.mean()], dtype=np.float32)
 
 
-def disc_means_and_spreads(lab_crops: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def disc_means_and_spreads(lab_crops, mask: np.ndarray) -> np.ndarray:
     """``(mean L*, mean a*, mean b*, std L*)`` over the ``mask`` pixels of each 8-bit L*a*b*
-    crop of ``lab_crops`` (``n x (2r+1) x (2r+1) x 3``), one row each.
+    crop of ``lab_crops`` (``(2r+1) x (2r+1) x 3`` each), one float32 row each.
 
-    The same float32 numbers as ``lab = lab_crop[mask].astype(np.float32)`` followed by
-    ``lab.mean(axis=0)`` and ``lab[:, 0].std()`` for each crop, in a fraction of the time
-    (docs/performance.md, 'Profiles and the fix made'): the sums of 8-bit values are exact in float64 whatever
-    their order, divided as numpy's mean divides them (in float64, then rounded to float32),
-    and the spread repeats numpy's ``_var`` step by step (float32 squares, their pairwise
-    float32 sum).
-    """
-    count = np.intp(np.count_nonzero(mask))
-    inside = mask.ravel()
-    sums = inside.astype(np.float64) @ lab_crops.reshape(len(lab_crops), -1, 3)  # n x 3, exact
+    One ``cv2.meanStdDev`` a crop with the disc as its mask: compiled code that sums the
+    8-bit values and their squares in double precision (the mean exact before its rounding
+    to float32, the spread the population standard deviation), so a FOA's word costs a few
+    microseconds on a robot's core (docs/performance.md, 'Decision cost')."""
+    inside = mask.view(np.uint8)  # the bool mask's bytes are 0 and 1 already
     features = np.empty((len(lab_crops), N_FEATURES), dtype=np.float32)
-    features[:, :3] = sums / count
-    deviations = lab_crops[:, :, :, 0].reshape(len(lab_crops), -1)[:, inside].astype(np.float32)
-    deviations -= features[:, :1]
-    deviations *= deviations
-    # one 1-D reduction a crop: numpy sums a 1-D float32 array pairwise, the rows of a 2-D
-    # one in another order, which would move the last bits (and so, rarely, a word)
-    squares = np.array([float(np.add.reduce(row)) for row in deviations])
-    features[:, 3] = np.sqrt((squares / count).astype(np.float32))
+    for row, crop in zip(features, lab_crops, strict=True):
+        mean, spread = cv2.meanStdDev(crop, mask=inside)
+        row[:3] = mean[:, 0]
+        row[3] = spread[0, 0]
     return features
 
 
@@ -98,7 +89,7 @@ def colour_features(
     """
     radius = mask.shape[0] // 2
     crop = image[y - radius : y + radius + 1, x - radius : x + radius + 1]
-    return _features(_lab(crop)[None], mask, gradient)[0]
+    return _features([_lab(crop)], mask, gradient)[0]
 
 
 def colour_features_at(
@@ -110,13 +101,14 @@ def colour_features_at(
     FOAs of a fitted tree's grid cost one pass over the image instead of 48 crops'
     (docs/performance.md, 'Fitted trees')."""
     radius = mask.shape[0] // 2
+    if len(points) == 1:  # what a decision reads: one crop is cheaper than the box's code
+        return colour_features(image, *points[0], mask, gradient)[None]
     xs, ys = np.asarray(points).T
     left, top = int(xs.min()) - radius, int(ys.min()) - radius
     lab = _lab(image[top : int(ys.max()) + radius + 1, left : int(xs.max()) + radius + 1])
     side = 2 * radius + 1
     corners = zip(xs - radius - left, ys - radius - top, strict=True)  # crops' top left in the box
-    crops = np.stack([lab[y : y + side, x : x + side] for x, y in corners])
-    return _features(crops, mask, gradient)
+    return _features([lab[y : y + side, x : x + side] for x, y in corners], mask, gradient)
 
 
 def _lab(pixels: np.ndarray) -> np.ndarray:
@@ -127,7 +119,7 @@ def _lab(pixels: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(pixels), cv2.COLOR_RGB2LAB)
 
 
-def _features(lab_crops: np.ndarray, mask: np.ndarray, gradient: bool) -> np.ndarray:
+def _features(lab_crops: list, mask: np.ndarray, gradient: bool) -> np.ndarray:
     colour = disc_means_and_spreads(lab_crops, mask)
     if not gradient:
         return colour

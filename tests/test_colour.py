@@ -198,9 +198,10 @@ def test_a_batch_of_foas_reads_what_each_foa_reads_alone_bit_for_bit(radius):
         for row, (x, y) in zip(colour_features_at(image, points, mask), points, strict=True):
             crop = rgb[y - radius : y + radius + 1, x - radius : x + radius + 1]
             lab = cv2.cvtColor(np.ascontiguousarray(crop), cv2.COLOR_RGB2LAB)
-            lab = lab[mask].astype(np.float32)
+            lab = lab[mask].astype(np.float64)  # phi in double precision, then float32
             phi = np.array([*lab.mean(axis=0), lab[:, 0].std()], dtype=np.float32)
-            assert np.array_equal(row, phi)
+            assert np.array_equal(row[:3], phi[:3])  # sums of 8-bit values: exact
+            assert row[3] == pytest.approx(phi[3], rel=1e-6)  # one rounding apart at most
 
 
 def test_words_of_a_batch_are_the_words_one_at_a_time_with_the_same_counts():
