@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -54,14 +55,15 @@ from learner.growth import GROWTHS
 from learner.history import NULL, History
 from learner.jsonable import write_atomically
 from learner.memory import LeafMemory
-from learner.parallel import Beside, run_phase
+from learner.parallel import run_phase
 from learner.percept import Percept
 from learner.pruning import prune
 from learner.qtable import QTable
 from learner.tree import HistoryTest, SaccadeTree, SensorTest, Traversal
 
 MODEL_FORMAT = "saccade-tree-model"
-MODEL_VERSION = 1
+#: The model file's version: 2 added the teacher-student settings (a version-1 file reads on).
+MODEL_VERSION = 2
 #: Simulated time per decision when the environment reports no clock of its own.
 DEFAULT_STEP_SECONDS = 0.1
 
@@ -346,6 +348,12 @@ class SaccadeTreeAgent:
                 raise ValueError(f"it holds a JSON {type(data).__name__}, not a model object")
             if data.get("format") != MODEL_FORMAT:
                 raise ValueError(f"format is {data.get('format')!r}, not {MODEL_FORMAT!r}")
+            version = data.get("version")
+            if not isinstance(version, int) or not 1 <= version <= MODEL_VERSION:
+                raise ValueError(
+                    f"it is model version {version!r}, this saccade-tree reads versions 1 to "
+                    f"{MODEL_VERSION}: load it with the release that wrote it"
+                )
             return cls.from_dict(data)
         except (ValueError, KeyError, TypeError) as error:
             raise ValueError(
@@ -570,11 +578,9 @@ class SaccadeTreeAgent:
             yield
             return
         frozen, clock_ns = self._pending
-        evaluation = Beside(evaluate, frozen)
-        try:
-            yield
-        finally:
-            evaluation.join()  # the workers are free again, whatever the body did
+        with ThreadPoolExecutor(max_workers=1) as beside:  # leaving it waits for the evaluation:
+            evaluation = beside.submit(evaluate, frozen)  # the workers are free again,
+            yield  # whatever the body did
         greedy = float(evaluation.result())
         record = next(r for r in reversed(self.curve_) if r["kind"] == POLICY)
         record["greedy_success"] = greedy

@@ -28,14 +28,14 @@ the model (``agent.to_dict()``). What runs where:
   workers, in the order of their start seeds. A fitted tree's validation after a policy
   phase runs later, beside the next fit (which leaves the workers idle), on a copy of that
   phase's model (the model does not change until the fit ends): the learning process fits
-  in one thread while a second (:class:`Beside`) hands the rollouts to the workers.
+  in one thread while a second (a ``concurrent.futures`` thread) hands the rollouts to the
+  workers.
 
 Visit counts gathered by the workers are added to the tree at the end of each phase.
 """
 
 from __future__ import annotations
 
-import threading
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -261,31 +261,6 @@ def _side_by_side_phase(agent, pool, callback, epsilon):
 
 
 # -- greedy rollouts -----------------------------------------------------------------------
-class Beside:
-    """``function(*args)`` run in a thread of its own, e.g. rollouts that wait on the workers
-    while this thread fits; :meth:`result` waits for it and raises what it raised."""
-
-    def __init__(self, function, *args):
-        self._result, self._error = None, None
-        self._thread = threading.Thread(target=self._run, args=(function, args), daemon=True)
-        self._thread.start()
-
-    def _run(self, function, args) -> None:
-        try:
-            self._result = function(*args)
-        except BaseException as error:  # re-raised in the caller's thread by result()
-            self._error = error
-
-    def join(self) -> None:
-        self._thread.join()
-
-    def result(self):
-        self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._result
-
-
 def _rollout_task(worker, policy, seed, max_steps):
     return greedy_rollout(worker.agent if policy is None else policy, worker.env, seed=seed,
                           max_steps=max_steps)

@@ -34,8 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import f as f_distribution
-from scipy.stats import t as t_distribution
+from scipy.stats import f_oneway, ttest_ind
 
 from learner.memory import LeafMemory
 from learner.tree import is_state_test
@@ -67,8 +66,8 @@ def split_statistics(deltas: np.ndarray, values: np.ndarray) -> tuple[float, flo
         return gain, 1.0
     if within <= 0.0:
         return gain, 0.0 if gain > 0.0 else 1.0
-    statistic = (gain / (k - 1)) / (within * n / (n - k) / n)
-    return gain, float(f_distribution.sf(statistic, k - 1, n - k))
+    groups = (deltas[values == value] for value in np.unique(values))
+    return gain, float(f_oneway(*groups).pvalue)
 
 
 SPLIT_CRITERIA = ("variance", "utile", "utile-return")
@@ -116,12 +115,9 @@ def welch_p_value(ours: np.ndarray, theirs: np.ndarray) -> float:
     0 where both samples are constant and ours is larger, 1 where they are equal."""
     se_ours, se_theirs = ours.var(ddof=1) / ours.size, theirs.var(ddof=1) / theirs.size
     difference = ours.mean() - theirs.mean()
-    if se_ours + se_theirs <= 1e-12 * max(difference**2, 1e-300):
+    if se_ours + se_theirs <= 1e-12 * max(difference**2, 1e-300):  # scipy gives nan there
         return 0.0 if difference > 0 else 1.0
-    dof = (se_ours + se_theirs) ** 2 / (
-        se_ours**2 / (ours.size - 1) + se_theirs**2 / (theirs.size - 1)
-    )
-    return float(t_distribution.sf(difference / np.sqrt(se_ours + se_theirs), dof))
+    return float(ttest_ind(ours, theirs, equal_var=False, alternative="greater").pvalue)
 
 
 @dataclass(frozen=True)

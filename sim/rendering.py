@@ -92,7 +92,32 @@ class RenderBackendError(RuntimeError):
 
 
 def _probe(backend: str) -> str | None:
-    """Return None when ``backend`` can create a context, else the error text."""
+    """Return None when ``backend`` can create a context, else the error text.
+
+    The context is made in a forked child where the platform forks (Linux): a process that
+    has initialised EGL or OSMesa cannot fork a child that renders (Mesa's state and its
+    threads do not survive a fork; the child hangs at its first render), and Gymnasium's
+    async vector env forks its envs from the process that imported this module. The
+    renderer itself is made on the first image, in whichever process renders."""
+    if not hasattr(os, "fork"):
+        return _probe_here(backend)
+    read_end, write_end = os.pipe()
+    child = os.fork()
+    if child == 0:  # the child: probe, report, leave without running the parent's exit code
+        os.close(read_end)
+        failure = _probe_here(backend)
+        os.write(write_end, (failure or "").encode()[:4000])
+        os._exit(0)
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as pipe:
+        failure = pipe.read().decode()
+    _, status = os.waitpid(child, 0)
+    if status != 0:
+        return f"the probe's process ended with status {status}"
+    return failure or None
+
+
+def _probe_here(backend: str) -> str | None:
     try:
         if backend == "egl":
             from mujoco.egl import GLContext

@@ -56,6 +56,23 @@ def test_save_load_decides_identically(learned, tmp_path):
         assert first[0] == second[0] and first[1] == second[1]
 
 
+def test_a_model_of_another_version_is_refused_in_one_line_and_an_old_one_reads(learned, tmp_path):
+    from learner.agent import MODEL_VERSION
+
+    _, agent = learned
+    data = agent.to_dict()
+    future = tmp_path / "future.json"
+    future.write_text(json.dumps({**data, "version": MODEL_VERSION + 1}))
+    with pytest.raises(ValueError, match=f"model version {MODEL_VERSION + 1}, this saccade-tree reads versions 1 to {MODEL_VERSION}"):
+        SaccadeTreeAgent.load(future)
+    # a version-1 file: written before the teacher-student settings existed
+    old = {**data, "version": 1}
+    old["config"] = {key: value for key, value in data["config"].items()
+                     if not key.startswith(("teacher_", "student_"))}
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    assert SaccadeTreeAgent.load(tmp_path / "old.json").to_dict()["tree"] == data["tree"]
+
+
 def test_acting_before_learning_raises():
     with pytest.raises(NotFittedError, match="call learn"):
         SaccadeTreeAgent().act(np.zeros((64, 64, 3), np.uint8))

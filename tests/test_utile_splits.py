@@ -85,7 +85,7 @@ def test_welch_p_value_is_scipys_one_sided_test_and_handles_constant_samples():
 
 
 def test_items_carry_the_discounted_return_that_followed_them(monkeypatch):
-    import learner.agent
+    import learner.growth
 
     seen = []
 
@@ -93,7 +93,7 @@ def test_items_carry_the_discounted_return_that_followed_them(monkeypatch):
         seen.append(memory)
         return best_split(memory, *args, **kwargs)
 
-    monkeypatch.setattr(learner.agent, "best_split", recording)
+    monkeypatch.setattr(learner.growth, "best_split", recording)
     settings = {**PAST_SETTINGS, "max_iterations": 1, "discount": 0.8}
     SaccadeTreeAgent(split_criterion="utile-return", **settings).learn(CueThenChoice())
     items = [(step, r) for m in seen for step, r in zip(m.to_dict()["steps"], m.returns, strict=True)]
