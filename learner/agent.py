@@ -175,7 +175,7 @@ class SaccadeTreeAgent:
                 self.call_iteration_ += 1
                 # Each iteration reseeds the environment from the agent's own generator,
                 # so a run resumed from a checkpoint continues exactly as it would have.
-                self._env_seed = int(self.rng_.integers(2**31 - 1))
+                self.iteration_seed_ = int(self.rng_.integers(2**31 - 1))
                 self._iterate(env, callback, evaluate)
                 if self.call_iteration_ >= bound or self.finished_:
                     with self._evaluating_beside(callback, evaluate):
@@ -241,7 +241,7 @@ class SaccadeTreeAgent:
     def begin_episode(self) -> None:
         """Forget the history: the next :meth:`act` starts an episode."""
         self._require_fitted()
-        self._history.reset()
+        self.history.reset()
 
     def act(self, observation) -> int:
         """The greedy action for ``observation``, given this episode's history so far."""
@@ -257,7 +257,7 @@ class SaccadeTreeAgent:
         action = self.q_table_.greedy(traversal.leaf)
         if choose is not None:
             action = int(choose(traversal, action))
-        self._history.push(action, traversal.leaf, percept)
+        self.history.push(action, traversal.leaf, percept)
         return traversal, action
 
     def perception_cost(self) -> dict:
@@ -488,7 +488,7 @@ class SaccadeTreeAgent:
             n_past=config.n_past_candidates,
             past_lags=config.past_lags,
         )
-        self._history = History(self.history_length())
+        self.history = History(self.history_length())
         self.fitted_points_, self.fitted_tests_, self.fitted_past_lags_ = [], (), 0
         if self.batch:
             self.fitted_points_ = grid_points(width, height, config.radius, *config.fitted_grid)
@@ -528,7 +528,7 @@ class SaccadeTreeAgent:
         readings = None
         if self.config.sensor_indices and isinstance(observation, dict):
             readings = np.asarray(observation[self.config.sensor_key], dtype=float).ravel()
-        history = history if history is not None else self._history
+        history = history if history is not None else self.history
         return Percept(image, self.extractor_, history, readings)
 
     # -- Table I -------------------------------------------------------------------
@@ -601,96 +601,70 @@ class SaccadeTreeAgent:
             episode = self.episode_index_
             self.episode_index_ += 1
             observation, info = self._reset(env)
-            record = self._run_episode(
+            record = self.run_episode(
                 env, observation, info, kind, epsilon, self.rng_, memories, callback, episode
             )
-            self._end_episode(record, callback)
+            self.end_episode(record, callback)
             episodes.append(record)
         return memories, phase_stats(episodes, self.config.max_episodes)
 
-    def _run_episode(
+    def run_episode(
         self, env, observation, info, kind, epsilon, rng, memories, callback, episode
     ) -> EpisodeRecord:
-        """One episode from a reset's ``observation`` and ``info``, the tree fixed: Q-learning
-        (eq. 2) in a policy phase, or memory items (eq. 5, 8) added to ``memories`` in a
-        tree-update phase; actions drawn with ``rng``; every step reported to ``callback``
-        if it wants ``episode`` in full."""
+        """One episode from a reset's ``observation`` and ``info``, the tree fixed, kept by the
+        strategy's episode log (learner/growth.py: Q-learning, eq. 2, in a policy phase and
+        memory items, eq. 5, 8, added to ``memories`` in a tree-update phase; or the
+        decisions for the kept experience); actions drawn with ``rng``; every step reported
+        to ``callback`` if it wants ``episode`` in full."""
         config = self.config
         full = callback.wants_full_episode(episode)
-        history = self._history
-        percept, traversal = self._first_percept(observation, history)
+        history = self.history
+        log = self.growth.episode_log(self, kind, memories)  # what the strategy keeps of it
+        percept, traversal = self.first_percept(observation, history)
         started_ns, episode_time = self.clock_ns_, float(info.get("time", 0.0))
         episode_return, step, reward, abs_deltas, visited = 0.0, 0, 0.0, [], set()
-        items = []  # (memory, index, reward) of this episode's memory items, in order
-        rows, actions, rewards = [], [], []  # fitted-q: what the grid's tests read, and the steps
         while True:
             state = traversal.leaf
             action = self.q_table_.select(state, rng, config.selection, epsilon, config.temperature)
-            if self.batch:
-                rows.append(self.grid_row(percept))
-            gathering = kind == TREE_UPDATE and not self.batch  # fitted-q keeps rows instead
-            if gathering:
-                leaf = self.tree_.nodes[state]
-                values = [test.read(percept) for test in leaf.candidates]
-            reward, terminated, truncated, info, next_percept, next_traversal = self._advance(
+            log.decided(percept, state)
+            reward, terminated, truncated, info, next_percept, next_traversal = self.advance(
                 env, history, percept, state, action
             )
             self.visits_[state] += 1
             visited.add(state)
             next_state = state if terminated else next_traversal.leaf
-            if self.batch:
-                actions.append(action)
-                rewards.append(reward)
-            if kind == POLICY and not self.batch:
-                delta = self._q_update(state, action, reward, next_state, terminated)
-            else:
-                delta = self.q_table_.td_error(
-                    state, action, reward, next_state, terminated, config.discount
-                )
-            if gathering:
-                memory = memories.get(state)
-                if memory is None:
-                    memory = memories[state] = LeafMemory(leaf.candidates)
-                items.append((memory, memory.add(values, action, delta, reward, next_state,
-                                                  terminated), reward))
+            delta = log.stepped(state, action, reward, next_state, terminated)
             abs_deltas.append(abs(delta))
             episode_return += reward
-            episode_time = self._advance_clock(info, episode_time)
+            episode_time = self.advance_clock(info, episode_time)
             if full:
                 callback.on_step(
-                    self._step_event(kind, episode, step, percept.image, traversal, state, action,
-                                     reward, delta, terminated, truncated, info)
+                    self.step_event(kind, episode, step, percept.image, traversal, state, action,
+                                    reward, delta, terminated, truncated, info)
                 )
             step += 1
             if terminated or truncated:
                 break
             percept, traversal = next_percept, next_traversal
-        if self.batch and not terminated:  # the percept the last decision led to
-            rows.append(self.grid_row(next_percept))
-        discounted = 0.0  # the returns that followed each item, from the episode's end back
-        for memory, index, item_reward in reversed(items):
-            discounted = item_reward + config.discount * discounted
-            memory.set_return(index, discounted)
         return EpisodeRecord(
             episode, kind, step, episode_return, bool(terminated and reward > 0), abs_deltas,
-            visited, self.clock_ns_ - started_ns,
-            (rows, actions, rewards, bool(terminated)) if self.batch else None,
+            visited, self.clock_ns_ - started_ns, log.ended(next_percept, terminated),
         )
 
-    def _first_percept(self, observation, history: History):
+    def first_percept(self, observation, history: History):
         """An episode's first percept and traversal (the history emptied first)."""
         history.reset()
         return self._traverse(self.percept(observation, history))
 
     def _traverse(self, percept: Percept) -> tuple:
-        """``(percept, its traversal)`` of a learning episode. A fitted tree's learning reads
+        """``(percept, its traversal)`` of a learning episode. A batch strategy's learning reads
         its grid first, in one batch, and the traversal finds its FOAs among those words
         (the same words as read one at a time)."""
-        if self.batch:
+        if self.fitted_points_:
             percept.read_all(self.fitted_points_)
         return percept, self.tree_.traverse(percept, count=True)
 
-    def _advance(self, env, history: History, percept, state: int, action: int):
+    def advance(self, env, history: History, percept, state: int, action: int):
         """Take ``action`` in ``state`` (decided on ``percept``), record it in the history and
         perceive the result: ``(reward, terminated, truncated, info, next percept, next
         traversal)``, the last two None after a terminal step."""
@@ -700,21 +674,21 @@ class SaccadeTreeAgent:
             return float(reward), terminated, truncated, info, None, None
         return float(reward), terminated, truncated, info, *self._traverse(self.percept(observation, history))
 
-    def _q_update(self, state, action, reward, next_state, terminated) -> float:
+    def q_update(self, state, action, reward, next_state, terminated) -> float:
         """Q-learning (eq. 2) with this config's rate and discount; returns ``Delta_t``."""
         config = self.config
         return self.q_table_.update(
             state, action, reward, next_state, terminated, config.learning_rate, config.discount
         )
 
-    def _advance_clock(self, info, episode_time: float) -> float:
+    def advance_clock(self, info, episode_time: float) -> float:
         """Move the simulated clock by one step (the env's ``info["time"]``, else
         DEFAULT_STEP_SECONDS); returns the episode's time after the step."""
         now = float(info.get("time", episode_time + DEFAULT_STEP_SECONDS))
         self.clock_ns_ += max(1, int(round((now - episode_time) * 1e9)))
         return now
 
-    def _step_event(self, kind, episode, step, image, traversal, state, action, reward, delta,
+    def step_event(self, kind, episode, step, image, traversal, state, action, reward, delta,
                     terminated, truncated, info) -> StepEvent:
         return StepEvent(
             time_ns=self.clock_ns_,
@@ -736,7 +710,7 @@ class SaccadeTreeAgent:
             info=info,
         )
 
-    def _end_episode(self, record: EpisodeRecord, callback: CallbackList) -> None:
+    def end_episode(self, record: EpisodeRecord, callback: CallbackList) -> None:
         if record.transitions is not None:  # fitted-q: the episode's decisions
             self.experience_.add(*record.transitions)
         callback.on_episode_end(
@@ -747,8 +721,8 @@ class SaccadeTreeAgent:
         )
 
     def _reset(self, env):
-        if self._env_seed is not None:
-            seed, self._env_seed = self._env_seed, None
+        if self.iteration_seed_ is not None:
+            seed, self.iteration_seed_ = self.iteration_seed_, None
             return env.reset(seed=seed)
         return env.reset()
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
+from learner.events import POLICY, TREE_UPDATE
 from learner.fitted import fit, tree_values
 from learner.memory import LeafMemory, is_aliased, largest_mean_delta
 from learner.refinement import best_split
@@ -47,20 +48,105 @@ class GrowthStep:
 
 
 class TreeGrowth:
-    """The interface: what a leaf may test and how a tree-update phase changes the tree."""
+    """The interface: what a leaf may test, what a learning episode keeps (its
+    :meth:`episode_log`) and how a tree-update phase changes the tree (:meth:`update`)."""
 
     name = ""
     batch = False
-    """Whether the tree is refitted from the kept experience (learner/fitted.py)."""
+    """Whether the tree is refitted from the kept experience (learner/fitted.py): the grid is
+    read at every decision and Q stays fixed in both phases."""
 
     def draw_candidates(self, agent, leaf: int) -> tuple:
         """The candidate tests of a new leaf (Table I's refinement reads them)."""
         return ()
 
+    def episode_log(self, agent, kind: str, memories: dict[int, LeafMemory]) -> EpisodeLog:
+        """What one learning episode of phase ``kind`` keeps, step by step."""
+        return ExperienceLog(agent)
+
     def update(self, agent, memories: dict[int, LeafMemory]) -> GrowthStep:
         """Change ``agent.tree_`` (and ``agent.q_table_``) after a tree-update phase whose
         memory items are ``memories`` (empty for a batch strategy)."""
         raise NotImplementedError
+
+
+class EpisodeLog:
+    """A learning episode as a strategy keeps it: :meth:`decided` before each env step (the
+    history still that of the decision), :meth:`stepped` after it (returns the step's TD
+    error ``Delta_t``, eq. 3), :meth:`ended` once (what the episode's record carries)."""
+
+    def __init__(self, agent):
+        self.agent = agent
+
+    def decided(self, percept, state: int) -> None:
+        pass
+
+    def stepped(self, state: int, action: int, reward: float, next_state: int,
+                terminated: bool) -> float:
+        return self.agent.q_table_.td_error(state, action, reward, next_state, terminated,
+                                            self.agent.config.discount)
+
+    def ended(self, next_percept, terminated: bool):
+        return None
+
+
+class MemoryLog(EpisodeLog):
+    """Table I's episode: Q-learning (eq. 2) in a policy phase; in a tree-update phase, Q
+    fixed, a memory item a step (eq. 5, 8: the leaf's candidates read, the TD error), each
+    given the discounted return that followed it once the episode ends."""
+
+    def __init__(self, agent, kind: str, memories: dict[int, LeafMemory]):
+        super().__init__(agent)
+        self.learning, self.gathering = kind == POLICY, kind == TREE_UPDATE
+        self.memories = memories
+        self.items = []  # (memory, index, reward) of this episode's memory items, in order
+
+    def decided(self, percept, state: int) -> None:
+        if self.gathering:
+            self.candidates = self.agent.tree_.nodes[state].candidates
+            self.values = [test.read(percept) for test in self.candidates]
+
+    def stepped(self, state, action, reward, next_state, terminated) -> float:
+        if self.learning:
+            return self.agent.q_update(state, action, reward, next_state, terminated)
+        delta = super().stepped(state, action, reward, next_state, terminated)
+        if self.gathering:
+            memory = self.memories.get(state)
+            if memory is None:
+                memory = self.memories[state] = LeafMemory(self.candidates)
+            self.items.append((memory, memory.add(self.values, action, delta, reward,
+                                                  next_state, terminated), reward))
+        return delta
+
+    def ended(self, next_percept, terminated: bool):
+        discounted = 0.0  # the returns that followed each item, from the episode's end back
+        for memory, index, reward in reversed(self.items):
+            discounted = reward + self.agent.config.discount * discounted
+            memory.set_return(index, discounted)
+        return None
+
+
+class ExperienceLog(EpisodeLog):
+    """A batch strategy's episode, Q fixed: what the grid's tests read at each decision (and
+    at the percept the last one led to, unless it ended the episode), the actions and the
+    rewards: ``(rows, actions, rewards, terminated)`` for the kept experience."""
+
+    def __init__(self, agent):
+        super().__init__(agent)
+        self.rows, self.actions, self.rewards = [], [], []
+
+    def decided(self, percept, state: int) -> None:
+        self.rows.append(self.agent.grid_row(percept))
+
+    def stepped(self, state, action, reward, next_state, terminated) -> float:
+        self.actions.append(action)
+        self.rewards.append(reward)
+        return super().stepped(state, action, reward, next_state, terminated)
+
+    def ended(self, next_percept, terminated: bool):
+        if not terminated:
+            self.rows.append(self.agent.grid_row(next_percept))
+        return self.rows, self.actions, self.rewards, bool(terminated)
 
 
 class IncrementalRefinement(TreeGrowth):
@@ -72,6 +158,9 @@ class IncrementalRefinement(TreeGrowth):
 
     def draw_candidates(self, agent, leaf: int) -> tuple:
         return agent.candidates_.draw(agent.tree_.path_tests(leaf), agent.rng_)
+
+    def episode_log(self, agent, kind: str, memories: dict[int, LeafMemory]) -> EpisodeLog:
+        return MemoryLog(agent, kind, memories)
 
     def update(self, agent, memories: dict[int, LeafMemory]) -> GrowthStep:
         config = agent.config

@@ -88,7 +88,7 @@ def run_apart(agent, env, kind, epsilon, seeds, episode, callback) -> EpisodeOut
     memories: dict[int, LeafMemory] = {}
     try:
         observation, info = env.reset(seed=seeds[0])
-        record = agent._run_episode(
+        record = agent.run_episode(
             env, observation, info, kind, epsilon, np.random.default_rng(seeds[1]), memories,
             callback, episode,
         )
@@ -113,7 +113,7 @@ def _independent_phase(agent, pool, env, kind, callback, epsilon):
     n_episodes = agent.config.max_episodes
     first = agent.episode_index_
     agent.episode_index_ += n_episodes
-    seeds = [episode_seeds(agent._env_seed, agent.phase_index_, k) for k in range(n_episodes)]
+    seeds = [episode_seeds(agent.iteration_seed_, agent.phase_index_, k) for k in range(n_episodes)]
     here = [callback.wants_full_episode(first + k) for k in range(n_episodes)]
     remote = pool.imap(
         (_episode_task, (kind, epsilon, seeds[k], first + k))
@@ -136,7 +136,7 @@ def _independent_phase(agent, pool, env, kind, callback, epsilon):
             memories[leaf].extend(memory)
         tree_visits.append(outcome.tree_visits)
         agent.visits_.update(outcome.state_visits)
-        agent._end_episode(outcome.record, callback)
+        agent.end_episode(outcome.record, callback)
         records.append(outcome.record)
     for changes in tree_visits:
         _add_visits(agent.tree_, changes)
@@ -165,7 +165,7 @@ def _start_task(worker, reset_seed, full):
     """Reset this worker's env and perceive: ``(leaf, info, view)``."""
     agent = worker.agent
     observation, info = worker.env.reset(seed=reset_seed)
-    percept, traversal = agent._first_percept(observation, agent._history)
+    percept, traversal = agent.first_percept(observation, agent.history)
     worker.percept = percept
     return traversal.leaf, _info_back(info, full), _view(percept, traversal, full)
 
@@ -174,8 +174,8 @@ def _step_task(worker, state, action, full):
     """Take ``action`` in ``state`` and perceive: ``(reward, terminated, truncated, info,
     next leaf or None, view)``."""
     agent = worker.agent
-    reward, terminated, truncated, info, percept, traversal = agent._advance(
-        worker.env, agent._history, worker.percept, state, action
+    reward, terminated, truncated, info, percept, traversal = agent.advance(
+        worker.env, agent.history, worker.percept, state, action
     )
     worker.percept = percept
     leaf = None if terminated else traversal.leaf
@@ -204,7 +204,7 @@ def _side_by_side_phase(agent, pool, callback, epsilon):
     def start(index: int) -> None:
         nonlocal started
         slot = slots[index] = _Slot(episode=first + started, full=callback.wants_full_episode(first + started))
-        seeds = episode_seeds(agent._env_seed, agent.phase_index_, started)
+        seeds = episode_seeds(agent.iteration_seed_, agent.phase_index_, started)
         started += 1
         pool.send(index, _start_task, seeds[0], slot.full)
 
@@ -229,14 +229,14 @@ def _side_by_side_phase(agent, pool, callback, epsilon):
             state, action = slot.state, slot.action
             agent.visits_[state] += 1
             slot.visited.add(state)
-            delta = agent._q_update(state, action, reward, state if terminated else leaf, terminated)
+            delta = agent.q_update(state, action, reward, state if terminated else leaf, terminated)
             slot.abs_deltas.append(abs(delta))
             slot.episode_return += reward
-            slot.episode_time = agent._advance_clock(info, slot.episode_time)
+            slot.episode_time = agent.advance_clock(info, slot.episode_time)
             if slot.full:
                 image, traversal = slot.view
                 callback.on_step(
-                    agent._step_event(POLICY, slot.episode, slot.step, image, traversal, state,
+                    agent.step_event(POLICY, slot.episode, slot.step, image, traversal, state,
                                       action, reward, delta, terminated, truncated, info)
                 )
             slot.step += 1
@@ -247,7 +247,7 @@ def _side_by_side_phase(agent, pool, callback, epsilon):
                     bool(terminated and reward > 0), slot.abs_deltas, slot.visited,
                     agent.clock_ns_ - slot.started_ns,
                 )
-                agent._end_episode(record, callback)
+                agent.end_episode(record, callback)
                 records.append(record)
                 if started < n_episodes:
                     start(index)

@@ -27,6 +27,8 @@ Bagnell 2011) with VIPER's Q-DAgger weights.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from sklearn.ensemble import ExtraTreesRegressor
 from sklearn.preprocessing import OneHotEncoder
@@ -54,13 +56,28 @@ class EnsembleTeacher:
         self.regressor_: ExtraTreesRegressor | None = None
 
     def q_values(self, rows: np.ndarray) -> np.ndarray:
-        """``Q(s, a)`` of each row (``n x tests``) for every action: ``n x n_actions``."""
+        """``Q(s, a)`` of each row (``n x tests``) for every action: ``n x n_actions``.
+
+        The trees' predictions are summed in the trees' order, row by row, the rows split
+        among ``n_jobs`` threads: the same numbers for any number of threads (scikit-learn's
+        own threaded ``predict`` adds the trees in the order the threads finish, so a seed
+        would not give one model)."""
         rows = np.asarray(rows, dtype=np.float32)
         n = len(rows)
         features = np.empty((n * self.n_actions, rows.shape[1] + 1), dtype=np.float32)
         features[:, :-1] = np.repeat(rows, self.n_actions, axis=0)
         features[:, -1] = np.tile(np.arange(self.n_actions), n)
-        return self.regressor_.predict(features).reshape(n, self.n_actions)
+        if self.n_jobs == 1 or n < 1000:
+            return self._mean_prediction(features).reshape(n, self.n_actions)
+        with ThreadPoolExecutor(self.n_jobs) as threads:
+            parts = threads.map(self._mean_prediction, np.array_split(features, self.n_jobs))
+            return np.concatenate(list(parts)).reshape(n, self.n_actions)
+
+    def _mean_prediction(self, features: np.ndarray) -> np.ndarray:
+        total = np.zeros(len(features))
+        for tree in self.regressor_.estimators_:  # in order: the same sum in any thread
+            total += tree.predict(features, check_input=False)
+        return total / len(self.regressor_.estimators_)
 
     def fit(self, experience: Experience, next_values: np.ndarray, seed: int) -> np.ndarray:
         """``rounds`` rounds of fitted Q iteration on ``experience``, the first targets
@@ -154,9 +171,6 @@ class TeacherPolicy:
     def __getstate__(self) -> dict:
         return {**self.__dict__, "agent": None}
 
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self.teacher.regressor_.n_jobs = 1  # a worker predicts one row at a time
 
     def begin_episode(self) -> None:
         self.history.reset()

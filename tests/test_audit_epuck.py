@@ -92,7 +92,7 @@ def test_bound_policy_history_records_the_actions_it_took(model):
     class Watched(audit_epuck.LeafPolicy):
         def act(self, observation):
             action = super().act(observation)
-            recorded.append(self.agent._history.action(1))  # the last action the history holds
+            recorded.append(self.agent.history.action(1))  # the last action the history holds
             return action
 
     policy = Watched(agent, other)

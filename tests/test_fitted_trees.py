@@ -188,13 +188,13 @@ def test_a_grid_row_is_what_each_of_the_grids_tests_reads():
     agent = SaccadeTreeAgent(n_past_candidates=1, **{**FITTED, "max_iterations": 1}).learn(env)
     for seed in range(3):
         observation, _ = env.reset(seed=seed)
-        percept, traversal = agent._first_percept(observation, agent._history)
+        percept, traversal = agent.first_percept(observation, agent.history)
         rows = []
         for _ in range(2):
             rows.append(agent.grid_row(percept))
             assert rows[-1] == [test.read(percept) for test in agent.fitted_tests_]
-            _, terminated, _, _, percept, traversal = agent._advance(
-                env, agent._history, percept, traversal.leaf, 0
+            _, terminated, _, _, percept, traversal = agent.advance(
+                env, agent.history, percept, traversal.leaf, 0
             )
             if terminated:
                 break

@@ -67,6 +67,16 @@ def test_the_teacher_learns_which_action_pays_and_the_student_acts_on_it():
         extract(experience, q, tests, 2, 20, weighting="gini")
 
 
+def test_the_teachers_values_are_the_same_on_one_thread_and_on_two():
+    experience = synthetic(n=1500)
+    teacher = EnsembleTeacher(n_actions=2, discount=0.9, lam=0.0, n_trees=8, rounds=1, n_jobs=2)
+    q = teacher.fit(experience, np.zeros(len(experience)), seed=3)
+    again = EnsembleTeacher(n_actions=2, discount=0.9, lam=0.0, n_trees=8, rounds=1, n_jobs=1)
+    assert np.array_equal(again.fit(experience, np.zeros(len(experience)), seed=3), q)
+    assert np.array_equal(teacher.q_values(experience.rows), q)  # bit for bit, any threads
+    assert teacher.q_values(experience.rows[:5]) == pytest.approx(q[:5])
+
+
 def test_a_taught_tree_remembers_the_cue_and_the_teacher_policy_solves_it_too():
     env = CueThenChoice()
     agent = SaccadeTreeAgent(n_past_candidates=1, **TAUGHT).learn(env)
