@@ -61,8 +61,9 @@ class TreeGrowth:
         return ()
 
     def episode_log(self, agent, kind: str, memories: dict[int, LeafMemory]) -> EpisodeLog:
-        """What one learning episode of phase ``kind`` keeps, step by step."""
-        return ExperienceLog(agent)
+        """What one learning episode of phase ``kind`` keeps, step by step (memory items go
+        to ``memories``)."""
+        raise NotImplementedError
 
     def update(self, agent, memories: dict[int, LeafMemory]) -> GrowthStep:
         """Change ``agent.tree_`` (and ``agent.q_table_``) after a tree-update phase whose
@@ -259,6 +260,9 @@ class FittedQIteration(TreeGrowth):
 
     name = "fitted-q"
     batch = True
+
+    def episode_log(self, agent, kind: str, memories: dict[int, LeafMemory]) -> EpisodeLog:
+        return ExperienceLog(agent)
 
     def update(self, agent, memories: dict[int, LeafMemory]) -> GrowthStep:
         config = agent.config
