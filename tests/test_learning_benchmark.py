@@ -1,37 +1,54 @@
 """The split of a learn() between the env and the learner (benchmarks.learning.EnvClock)."""
 
-import time
-
 import gymnasium
 import numpy as np
+import pytest
 
+import benchmarks.learning
 from benchmarks.learning import EnvClock, learner_share
 
 
+class FakeClock:
+    """``time.perf_counter`` of a world where only ``advance`` moves time: exact seconds."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += seconds
+
+
 class SlowEnv(gymnasium.Env):
-    """An env whose step and reset take 20 ms each."""
+    """An env whose step and reset take 20 ms each (of the fake clock)."""
 
     observation_space = gymnasium.spaces.Box(0, 1, (1,))
     action_space = gymnasium.spaces.Discrete(2)
 
+    def __init__(self, clock: FakeClock):
+        self.clock = clock
+
     def reset(self, *, seed=None, options=None):
-        time.sleep(0.02)
+        self.clock.advance(0.02)
         return np.zeros(1, np.float32), {}
 
     def step(self, action):
-        time.sleep(0.02)
+        self.clock.advance(0.02)
         return np.zeros(1, np.float32), 0.0, False, False, {}
 
 
-def test_the_clock_counts_the_env_and_not_its_caller():
-    clock = EnvClock(SlowEnv())
-    started = time.perf_counter()
+def test_the_clock_counts_the_env_and_not_its_caller(monkeypatch):
+    fake = FakeClock()
+    monkeypatch.setattr(benchmarks.learning, "time", fake)
+    clock = EnvClock(SlowEnv(fake))
     clock.reset(seed=0)
     for _ in range(3):
         clock.step(0)
-        time.sleep(0.01)  # the caller's own time
-    wall = time.perf_counter() - started
-    assert 0.08 <= clock.seconds < wall - 0.025
+        fake.advance(0.02)  # the caller's own time
+    assert clock.seconds == pytest.approx(0.08)  # the env's four calls, not the caller's 0.06
     assert clock.action_space.n == 2  # the wrapped env's spaces pass through
-    share = learner_share(wall, clock)
+    share = learner_share(fake.now, clock)
     assert share.startswith(f"env step and reset {clock.seconds:.2f} s") and "% of the env's time" in share
+    assert "75% of the env's time" in share  # the learner's 0.06 s against the env's 0.08 s

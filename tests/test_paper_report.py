@@ -26,6 +26,18 @@ def test_a_difference_is_paired_by_seed_over_the_seeds_both_variants_ran():
     assert f"Wilcoxon signed-rank p = {stats.wilcoxon(d).pvalue:.2g}" in text
 
 
+def test_the_paired_tests_are_the_textbook_ones():
+    # d = 1, 2, 3: mean 2, SD 1, t = 2 sqrt(3) on 2 degrees of freedom, whose two-sided p is
+    # 1 - t / sqrt(2 + t^2) (Student's t with 2 d.o.f. in closed form): 0.0742; the exact
+    # signed-rank test with every difference positive: 2 / 2^3 = 0.25
+    records = [record("f2", s, 0.0) for s in (0, 1, 2)]
+    records += [record("anchored", s, float(s + 1)) for s in (0, 1, 2)]
+    text = Report(records, None, "full", Profile()).difference("fig7a", "anchored", "f2", "sri")
+    t = 2 * np.sqrt(3)
+    assert f"paired t-test p = {1 - t / np.sqrt(2 + t * t):.2g}" in text and "p = 0.074" in text
+    assert "Wilcoxon signed-rank p = 0.25" in text
+
+
 @pytest.mark.parametrize("differences", [[0.4], []])
 def test_below_two_seeds_there_is_no_test(differences):
     assert paired(differences) == f"n/a ({len(differences)} seed)"

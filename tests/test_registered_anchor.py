@@ -56,10 +56,13 @@ def test_the_registered_anchor_lands_on_the_same_content(scenes, references, ang
         assert np.hypot(*(moved(matrix, (before.x, before.y)) - (after.x, after.y))) <= 5.0
         assert after.scale / before.scale == pytest.approx(scale, rel=0.05)
         assert np.degrees(after.angle - before.angle) == pytest.approx(-angle, abs=2.0)
+        inside = 0  # offsets whose target stays in the image (the others are clipped)
         for dx, dy in OFFSETS:  # with its frame, an offset follows the content too
             target = moved(matrix, before.place(dx, dy, xs, ys))
             if xs.start < target[0] < xs.stop - 1 and ys.start < target[1] < ys.stop - 1:
                 assert np.hypot(*(np.subtract(after.place(dx, dy, xs, ys), target))) <= 8.0
+                inside += 1
+        assert inside > 0
 
 
 def test_it_is_deterministic(scenes, references):
