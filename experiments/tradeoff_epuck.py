@@ -4,10 +4,10 @@ Trains the e-puck defaults (teacher-student, docs/epuck.md 'Training') once, kee
 fit's experience and teacher, then extracts from that teacher students of several sizes
 (``--leaves``) with multiway and binary tests (``--splits``), each decision weighted
 uniformly or by its Q gap (``--weightings``; learner/teacher.py), and evaluates each greedily
-from the held-out starts, beside the teacher's own greedy policy
-(which reads the whole grid). Writes ``tradeoff.json`` and ``tradeoff.png`` (success with
-its 95 % interval against the FOAs a decision reads, current and previous images counted)
-in ``--out``; docs/epuck.md, 'How many FOAs', shows the figure.
+from the held-out starts, beside the teacher's own greedy policy (which reads the whole
+grid). Writes ``model.json`` (the trained tree), ``tradeoff.json`` and ``tradeoff.png``
+(success with its 95 % interval against the FOAs a decision reads, the current and the
+previous image's counted) in ``--out``; docs/epuck.md, 'How many FOAs', shows the figure.
 
     python scripts/tradeoff_epuck.py --out runs/tradeoff                  # about 12 minutes
     python scripts/tradeoff_epuck.py --max-iterations 2 --max-episodes 6 --leaves 5,20 --starts 4
@@ -58,6 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=usable_cores(),
                         help="worker processes (default: every usable core)")
     parser.add_argument("--out", type=Path, default=Path("runs/tradeoff"), help="output folder")
+    parser.add_argument("--replot", action="store_true",
+                        help="only redraw tradeoff.png from the tradeoff.json in --out")
     return parser
 
 
@@ -70,7 +72,7 @@ def point(policy, kind: str, leaves, env, args, pool, weighting=None) -> dict:
                ("foas_per_decision", "image_foas_per_decision", "past_foas_per_decision")}}
 
 
-def plot(points: list[dict], teacher: dict, path: Path) -> Path:
+def plot(points: list[dict], teacher: dict, path: Path, trained: dict | None = None) -> Path:
     figure, axes = plt.subplots(figsize=(6.5, 4.2))
     lines = [(kind, weighting, marker + style) for kind, marker in (("multiway", "o"), ("binary", "s"))
              for weighting, style in (("uniform", "-"), ("q-gap", ":"))]
@@ -86,10 +88,14 @@ def plot(points: list[dict], teacher: dict, path: Path) -> Path:
         axes.errorbar(x, y, yerr=[low, high], fmt=marker, capsize=3,
                       label=f"{kind} tests, {weighting} weights")
         for p in mine:
+            below = weighting == "uniform"  # the two weightings' labels on either side
             axes.annotate(f"{p['leaves']}", (p["foas_per_decision"], p["success_rate"]),
-                          textcoords="offset points", xytext=(4, -10), fontsize=7)
+                          textcoords="offset points", xytext=(4, -11 if below else 5), fontsize=7)
     axes.axhline(teacher["success_rate"], color="tab:green", lw=1,
                  label=f"the teacher (reads all {teacher['grid_foas']} FOAs)")
+    if trained is not None:
+        axes.plot(trained["foas_per_decision"], trained["success_rate"], "k*", ms=11,
+                  label=f"the trained tree ({trained['leaves']} leaves, DAgger)")
     axes.set_xlabel("FOAs read a decision (the image's and the previous one's)")
     axes.set_ylabel("success from the held-out starts")
     axes.set_ylim(0, 1.02)
@@ -103,6 +109,10 @@ def plot(points: list[dict], teacher: dict, path: Path) -> Path:
 
 def main(argv=None) -> dict:
     args = build_parser().parse_args(argv)
+    if args.replot:
+        result = json.loads((args.out / "tradeoff.json").read_text())
+        print(f"written: {plot(result['points'][1:], result['teacher'], args.out / 'tradeoff.png', result['points'][0])}")
+        return result
     settings = {**EPUCK_AGENT_DEFAULTS, "seed": args.seed, "workers": args.workers}
     for name in ("max_iterations", "max_episodes"):
         if getattr(args, name) is not None:
@@ -116,6 +126,7 @@ def main(argv=None) -> dict:
             env, progress=True, pool=pool,
             on_iteration=lambda learning: kept.update(experience=learning.experience_),
         )
+        agent.save(args.out / "model.json")  # the trained acting tree
         experience, teacher = kept["experience"], agent.growth.teacher_
         q = teacher.q_values(experience.rows)
         tests = agent.fitted_tests_
@@ -136,7 +147,7 @@ def main(argv=None) -> dict:
     result = {"seed": args.seed, "starts": args.starts, "eval_seed": args.eval_seed,
               "decisions": len(experience), "teacher": taught, "points": points}
     (args.out / "tradeoff.json").write_text(json.dumps(result, indent=2))
-    plot(points[1:], taught, args.out / "tradeoff.png")
+    plot(points[1:], taught, args.out / "tradeoff.png", points[0])
     for p in [taught, *points]:
         print(f"{p['kind']:>8} {p.get('weighting') or '':>7} {str(p['leaves'] or ''):>5} leaves: "
               f"{p['success_rate']:.1%} "

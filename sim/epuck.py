@@ -20,7 +20,7 @@ from sim.arena import (
     check_walls,
     load_arena_model,
 )
-from sim.rendering import import_mujoco
+from sim.rendering import import_mujoco, new_renderer
 
 mujoco = import_mujoco()
 
@@ -448,7 +448,7 @@ class EpuckServoEnv(gymnasium.Env):
     # ------------------------------------------------------------ observations
     def _render_camera(self, camera: str) -> np.ndarray:
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, CAMERA_HEIGHT, CAMERA_WIDTH)
+            self._renderer = new_renderer(self.model, CAMERA_HEIGHT, CAMERA_WIDTH)
         self._renderer.update_scene(self.data, camera, scene_option=self._scene_option)
         return self._renderer.render().copy()  # the renderer reuses its buffer
 

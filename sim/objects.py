@@ -322,14 +322,14 @@ def object_xml(index: int) -> str:
 
 def _render_views(index: int) -> np.ndarray:
     """Render all 72 turntable views of object ``index``: (72, 128, 128, 3) uint8."""
-    from sim.rendering import import_mujoco
+    from sim.rendering import import_mujoco, new_renderer
 
     mujoco = import_mujoco()
     model = mujoco.MjModel.from_xml_string(object_xml(index))
     data = mujoco.MjData(model)
     size = IMAGE_SIZE * _SUPERSAMPLE
     views = np.empty((N_VIEWS, IMAGE_SIZE, IMAGE_SIZE, 3), dtype=np.uint8)
-    renderer = mujoco.Renderer(model, height=size, width=size)
+    renderer = new_renderer(model, size, size)
     try:
         for view in range(N_VIEWS):
             data.qpos[0] = np.deg2rad(DEGREES_PER_VIEW * view)

@@ -159,6 +159,35 @@ def select_backend() -> str:
     )
 
 
+class RenderForkError(RuntimeError):
+    """This process was forked from one that had already rendered: Mesa cannot render here."""
+
+
+#: The process that made this module's first renderer (None: none yet). A fork copies it, so a
+#: child can tell that its parent had a GL context before the fork.
+_rendering_pid: int | None = None
+
+
+def new_renderer(model, height: int, width: int):
+    """``mujoco.Renderer(model, height, width)``, refused in one line where it would hang: in a
+    process forked from one that had already rendered, Mesa's EGL or OSMesa state (and its
+    threads) did not survive the fork, and the first render waits forever. Gymnasium's async
+    vector env forks its envs on Linux: from a process that has not rendered yet they render;
+    from one that has, give them another start method."""
+    global _rendering_pid
+    if _rendering_pid is not None and _rendering_pid != os.getpid():
+        raise RenderForkError(
+            f"this process was forked from process {_rendering_pid}, which had already rendered "
+            "with MuJoCo; Mesa cannot render in a forked copy of it: start the envs with "
+            "'spawn' or 'forkserver' instead (gymnasium.make_vec(..., vectorization_mode="
+            "'async', vector_kwargs={'context': 'spawn'}), or SubprocVecEnv(..., "
+            "start_method='spawn'))"
+        )
+    renderer = import_mujoco().Renderer(model, height, width)
+    _rendering_pid = os.getpid()
+    return renderer
+
+
 def import_mujoco():
     """Import and return :mod:`mujoco` with a working offscreen backend selected."""
     preload_llvm_extensions()  # also when mujoco was imported first: Mesa loads later

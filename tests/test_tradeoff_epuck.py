@@ -17,7 +17,10 @@ def test_the_tradeoff_extracts_students_from_one_teacher_and_plots_them(tmp_path
     assert kinds[0][0] == "trained"
     assert kinds[1:] == [("multiway", 3), ("multiway", 40), ("binary", 3), ("binary", 40)]
     students = result["points"][1:]
-    assert all(p["n_states"] <= max(p["leaves"], 2) for p in students)
+    # a binary tree stops at its bound; a multiway split may pass it by its words but one
+    # (8 words and NULL: at most 8 leaves over)
+    assert all(p["n_states"] <= p["leaves"] for p in students if p["kind"] == "binary")
+    assert all(p["n_states"] <= p["leaves"] + 8 for p in students if p["kind"] == "multiway")
     assert all(p["foas_per_decision"] >= p["image_foas_per_decision"] for p in students)
     assert result["teacher"]["grid_foas"] == 96  # 48 FOAs now, 48 of the previous image
     assert result["decisions"] > 0

@@ -1,7 +1,12 @@
-"""The e-puck env in the ecosystem's vector envs: Gymnasium's async (on the platform's start
-method, fork on Linux) and sync ones, and stable-baselines3's SubprocVecEnv."""
+"""The e-puck env in the ecosystem's vector envs: Gymnasium's async one on the platform's
+start method (fork on Linux) and its sync one, and stable-baselines3's SubprocVecEnv. A
+process that has already rendered cannot fork envs that render (Mesa's state does not
+survive a fork): they refuse in one line instead of hanging."""
 
 import importlib.util
+import subprocess
+import sys
+import textwrap
 
 import gymnasium
 import numpy as np
@@ -10,14 +15,45 @@ import pytest
 import sim  # noqa: F401  (registers the environments)
 from sim.registration import EPUCK_ID
 
-
-@pytest.mark.parametrize("mode", ["async", "sync"])
-def test_two_copies_step_in_gymnasiums_vector_envs(mode):
-    envs = gymnasium.make_vec(EPUCK_ID, num_envs=2, vectorization_mode=mode)
+ASYNC = textwrap.dedent(f"""
+    import gymnasium, numpy as np, sim
+    {{before}}
+    envs = gymnasium.make_vec("{EPUCK_ID}", num_envs=2, vectorization_mode="async")
     try:
         observation, _ = envs.reset(seed=0)
         assert observation["image"].shape == (2, 240, 320, 3)
-        assert not np.array_equal(observation["image"][0], observation["image"][1])  # two starts
+        assert not np.array_equal(observation["image"][0], observation["image"][1])
+        for _ in range(3):
+            observation, reward, *_ = envs.step(np.array([0, 2]))
+        print("stepped", reward.shape)
+    finally:
+        envs.close()
+""")
+
+
+def run_fresh(before: str = "") -> subprocess.CompletedProcess:
+    """The async vector env in a new interpreter (this one has rendered in other tests)."""
+    return subprocess.run([sys.executable, "-c", ASYNC.replace("{before}", before)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_two_copies_step_in_gymnasiums_async_vector_env_forked_from_a_fresh_process():
+    done = run_fresh()
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "stepped (2,)" in done.stdout
+
+
+def test_forked_from_a_process_that_rendered_they_refuse_at_once_naming_spawn():
+    done = run_fresh(f'gymnasium.make("{EPUCK_ID}").reset(seed=1)  # this process renders')
+    assert done.returncode != 0
+    assert "forked from process" in done.stderr and "'spawn'" in done.stderr
+
+
+def test_two_copies_step_in_gymnasiums_sync_vector_env():
+    envs = gymnasium.make_vec(EPUCK_ID, num_envs=2, vectorization_mode="sync")
+    try:
+        observation, _ = envs.reset(seed=0)
+        assert observation["image"].shape == (2, 240, 320, 3)
         for _ in range(3):
             observation, reward, terminated, truncated, _ = envs.step(np.array([0, 2]))
         assert reward.shape == (2,) and observation["image"].dtype == np.uint8
