@@ -9,7 +9,7 @@ grid). Writes ``model.json`` (the trained tree), ``tradeoff.json`` and ``tradeof
 (success with its 95 % interval against the FOAs a decision reads, the current and the
 previous image's counted) in ``--out``; docs/epuck.md, 'How many FOAs', shows the figure.
 
-    python scripts/tradeoff_epuck.py --out runs/tradeoff                  # about 12 minutes
+    python scripts/tradeoff_epuck.py --out runs/tradeoff                  # about 15 minutes
     python scripts/tradeoff_epuck.py --max-iterations 2 --max-episodes 6 --leaves 5,20 --starts 4
 """
 
