@@ -1,5 +1,10 @@
 """The Saccade-Tree agent: Table I, the main loop of the paper.
 
+The agent keeps perception, the episode loop, the events and persistence; how the tree
+grows between phases is the config's strategy (``tree_fitting``, learner/growth.py): the
+paper's incremental refinement described below, or a tree refitted from the run's kept
+experience (``fitted-q``, ``teacher-student``).
+
 ``SaccadeTreeAgent(**config)`` only stores its settings; :meth:`learn` builds
 ``codebook_``, ``tree_`` and ``q_table_`` by alternating
 
