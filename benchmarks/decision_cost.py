@@ -139,7 +139,8 @@ def _ppo(env):
     return decide, size, lambda: CAMERA_PIXELS
 
 
-def _have_ppo() -> str:
+def _ppo_missing() -> str:
+    """Why the PPO side cannot run, in one line ("" where it can)."""
     import importlib.util
 
     missing = [name for name in ("stable_baselines3", "torch") if importlib.util.find_spec(name) is None]
@@ -153,9 +154,10 @@ def run(quick: bool = False, model: str | None = None) -> dict:
     rows, checks, notes = [], [], []
     model = model or _default_model(notes)
     rounds = 1 if quick else 5
-    sides = ["tree"] + ([] if _have_ppo() else ["ppo"])
-    if _have_ppo():
-        notes.append(_have_ppo())
+    missing = _ppo_missing()
+    sides = ["tree"] if missing else ["tree", "ppo"]
+    if missing:
+        notes.append(missing)
     found = {}
     for side in sides:
         output = subprocess.run(

@@ -3,8 +3,8 @@
 
 Headless; MuJoCo renders offscreen through EGL (or OSMesa). On its defaults (teacher and
 student: values from an extra-trees ensemble, one saccade tree extracted to act;
-docs/epuck.md, 'Training') it runs on 2 cores, with two worker processes, in about 7
-minutes (docs/epuck.md, 'Training'), evaluating the greedy policy from 100 validation
+docs/epuck.md, 'Result') it runs on 2 cores, with two worker processes, in about 6
+minutes (docs/epuck.md, 'Result'), evaluating the greedy policy from 100 validation
 starts after every policy phase (a learning curve: with the defaults they choose nothing),
 then evaluates the model from 200 held-out start poses beside a random policy and the
 teacher's own greedy policy, and reports the FOAs the tree reads a decision. The run folder

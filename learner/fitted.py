@@ -329,10 +329,6 @@ class LabelGrower(_Grower):
     the targets, so a (value, label) cell sums the weights of its decisions; a child's Gini
     impurity times its weight ``W`` is ``W - sum_k W_k^2 / W``."""
 
-    def __init__(self, values: np.ndarray, labels: np.ndarray, n_labels: int,
-                 max_leaves: int, min_items: int):
-        super().__init__(values, labels, n_labels, max_leaves, min_items)
-
     @staticmethod
     def _explained(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         weights = sums.sum(axis=3)  # groups x columns x values
