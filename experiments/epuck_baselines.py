@@ -25,6 +25,11 @@ greedy rollouts from the held-out start poses, beside a random policy.
 ``--save`` writes the learned table (``TabularQAgent.save``) with what its states are
 (``context``: the kind, the pose cells or the FOAs and word kind, and the task), so
 that the audit of a partition (``audit_epuck.py --oracle``) reuses the pose oracle.
+With ``--method ppo`` it names a run folder instead: the trained model (``model.zip``),
+checkpoints every ``--checkpoint-every`` steps, their curve on the validation starts
+(``curve.json``) and ``summary.json`` (``experiments/ppo_baseline.py``)::
+
+    python scripts/epuck_baselines.py --method ppo --seed 0 --save runs/ppo_s0   # a curve
 """
 
 from __future__ import annotations
@@ -237,7 +242,7 @@ def main(argv=None) -> list[dict]:
         "--starts",
         type=int,
         default=EpuckTask.eval_starts,
-        help="held-out start poses (default: 50)",
+        help=f"held-out start poses (default: {EpuckTask.eval_starts})",
     )
     parser.add_argument(
         "--seed", type=int, default=0, help="seeds learning and the codebook (default: 0)"
@@ -247,7 +252,14 @@ def main(argv=None) -> list[dict]:
         "--save",
         type=Path,
         default=None,
-        help="write the learned table and what its states are as JSON here (one --states kind only)",
+        help="write the learned table and what its states are as JSON here (one --states kind "
+        "only); with --method ppo, a run folder for the model, its checkpoints and curve",
+    )
+    parser.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=8192,
+        help="--method ppo --save: steps between the checkpoints of the curve (default: 8192)",
     )
     runkit.add_dataclass_arguments(parser, ppo_baseline.PpoSettings, title="ppo (--method ppo)")
     args = parser.parse_args(argv)
@@ -259,12 +271,14 @@ def main(argv=None) -> list[dict]:
         runkit.refuse("--episodes, --starts and --headings must be >= 1 and --cell > 0")
     if args.save and len(kinds) > 1:
         runkit.refuse(f"--save writes one table: give one --states kind, not {args.states!r}")
-    if args.save and args.save.is_dir():
-        runkit.refuse(f"--save {args.save} is a folder; give a file name, e.g. {args.save / 'oracle.json'}")
     settings = runkit.dataclass_from_args(ppo_baseline.PpoSettings, args)
+    if args.save and "ppo" not in kinds and args.save.is_dir():
+        runkit.refuse(f"--save {args.save} is a folder; give a file name, e.g. {args.save / 'oracle.json'}")
     if "ppo" in kinds:
-        if args.save:
-            runkit.refuse("--save writes a tabular baseline's table; --method ppo has none")
+        if args.save and args.save.exists() and not args.save.is_dir():
+            runkit.refuse(f"--save {args.save} is a file; --method ppo saves into a run folder")
+        if args.checkpoint_every < 1:
+            runkit.refuse(f"--checkpoint-every must be >= 1, got {args.checkpoint_every}")
         if settings.problems():
             runkit.refuse("; ".join(settings.problems()))
         ppo_baseline.require_sb3()
@@ -272,7 +286,8 @@ def main(argv=None) -> list[dict]:
     results = []
     for kind in kinds:
         if kind == "ppo":
-            results.append(ppo_baseline.run(task, settings, args.seed))
+            results.append(ppo_baseline.run(task, settings, args.seed, folder=args.save,
+                                            checkpoint_every=args.checkpoint_every))
             print(ppo_baseline.describe(results[-1]), flush=True)
             continue
         result = run(kind, task, args)

@@ -27,6 +27,15 @@ network sees ``width * height`` of them (3 072 by default, one new frame a decis
 the stacked one was read before). A colour FOA of radius ``r`` reads the ``pi r^2``
 pixels of its disc (1 257 at r = 20, in a 41 x 41 square of 1 681), a few FOAs a decision.
 
+A learning curve: with a run folder (``--save DIR``), the model is saved every
+``--checkpoint-every`` steps (at a rollout's start, after the update before it) with the
+training seconds then (the saving left out), and each checkpoint is evaluated after
+training, greedily from the same 100 validation starts as the tree's curve
+(:attr:`experiments.epuck.EpuckTask.phase_eval_starts`): the evaluations cost PPO no
+training time and choose nothing. The folder holds ``model.zip`` (the last model),
+``checkpoints/``, ``curve.json`` and ``summary.json``; ``scripts/curves_epuck.py`` draws
+the curves beside the tree's.
+
 Needs the ``sb3`` extra (``pip install -e ".[sb3]"``): :func:`require_sb3` says so in
 one line otherwise. Hyperparameters are rl-zoo's PPO for Atari (docs/epuck.md,
 "PPO on the camera image").
@@ -36,15 +45,17 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
+import json
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import gymnasium
 import numpy as np
 
-from experiments.epuck import EpuckTask, evaluate
-from experiments.runkit import refuse
+from experiments.epuck import EpuckTask, evaluate, rates
+from experiments.runkit import refuse, write_summary_file
 
 CAMERA_PIXELS = 320 * 240
 """The e-puck camera's pixels, all of which the downscaling reads every decision."""
@@ -148,11 +159,46 @@ def camera_env(task: EpuckTask, settings: PpoSettings):
     return CameraFrames(task.make_env(), settings.width, settings.height, settings.frames)
 
 
-def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0):
+def checkpoints(folder: Path, every: int):
+    """An SB3 callback saving the model to ``folder/steps_N.zip`` at the first rollout start
+    after every ``every`` steps, and the training seconds then (``times``: steps -> seconds
+    since the callback's training started, the saving's own time left out)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoints(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.times: dict[int, float] = {}
+            self.next_mark, self.saving, self.started = every, 0.0, None
+
+        def _on_training_start(self) -> None:
+            self.started = time.perf_counter()
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps >= self.next_mark:
+                self.save()
+                self.next_mark = (self.num_timesteps // every + 1) * every
+
+        def _on_step(self) -> bool:
+            return True
+
+        def save(self) -> None:
+            """The model now, and the training seconds it took."""
+            began = time.perf_counter()
+            self.times[self.num_timesteps] = began - self.started - self.saving
+            self.model.save(folder / f"steps_{self.num_timesteps}.zip")
+            self.saving += time.perf_counter() - began
+
+    folder.mkdir(parents=True, exist_ok=True)
+    return Checkpoints()
+
+
+def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0, callback=None):
     """PPO (``CnnPolicy``) trained for at least ``settings.steps`` environment steps (whole
     rollouts: rounded up to a multiple of ``n_envs * n_steps``); the env copies are seeded
     ``seed, seed + 1, ...`` and torch runs on one CPU thread. ``verbose=1``: SB3's table
-    after every rollout (steps, steps/s, mean training return)."""
+    after every rollout (steps, steps/s, mean training return). ``callback``: an SB3
+    callback, e.g. :func:`checkpoints`."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -174,19 +220,46 @@ def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0):
         device="cpu",
         verbose=verbose,
     )
-    model.learn(total_timesteps=settings.steps, progress_bar=False)
+    model.learn(total_timesteps=settings.steps, progress_bar=False, callback=callback)
     envs.close()
     return model
 
 
-def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1) -> dict:
-    """Train, then evaluate greedily from ``task``'s held-out starts beside a random policy."""
+def validation_curve(task: EpuckTask, settings: PpoSettings, saved, times: dict) -> list[dict]:
+    """Each saved checkpoint (``steps -> file``) evaluated greedily from ``task``'s validation
+    starts, in order of steps: ``[{"steps", "seconds", "validation_success"}, ...]``."""
+    from stable_baselines3 import PPO
+
+    env, curve = camera_env(task, settings), []
+    for steps in sorted(saved):
+        model = PPO.load(saved[steps], device="cpu")
+        found = rates(GreedyPpo(model), env, task.phase_eval_starts, task.phase_eval_seed)
+        curve.append({"steps": steps, "seconds": times[steps], "validation_success": found["success_rate"]})
+    env.close()
+    return curve
+
+
+def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1, folder: Path | None = None,
+        checkpoint_every: int = 8192) -> dict:
+    """Train, then evaluate greedily from ``task``'s held-out starts beside a random policy.
+    With ``folder``: checkpoints every ``checkpoint_every`` steps, their validation curve, the
+    last model as ``model.zip`` and the result as ``summary.json`` there."""
+    saver = None if folder is None else checkpoints(Path(folder) / "checkpoints", checkpoint_every)
     started, cpu_started = time.perf_counter(), time.process_time()
-    model = train(task, settings, seed, verbose)
+    model = train(task, settings, seed, verbose, saver)
     seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu_started
+    if saver is not None:
+        seconds -= saver.saving  # training time, as the checkpoints' times count it
+        saver.save()  # the last model is the curve's last point
     evaluation = evaluate(GreedyPpo(model), task.eval_starts, task.eval_seed, camera_env(task, settings))
     returns = [episode["r"] for episode in model.ep_info_buffer]  # the last 100 training episodes
-    return {
+    curve = None
+    if saver is not None:
+        model.save(Path(folder) / "model.zip")
+        saved = {steps: Path(folder) / "checkpoints" / f"steps_{steps}.zip" for steps in saver.times}
+        curve = validation_curve(task, settings, saved, saver.times)
+        (Path(folder) / "curve.json").write_text(json.dumps(curve, indent=1))
+    result = {
         **evaluation,
         "eval_seed": evaluation["seed"],
         "states": "ppo",
@@ -201,7 +274,11 @@ def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1) -> 
         else None,
         "pixels_read_per_decision": CAMERA_PIXELS,
         "network_input_pixels": settings.width * settings.height,
+        "validation_curve": curve,
     }
+    if folder is not None:
+        write_summary_file(Path(folder) / "summary.json", result)
+    return result
 
 
 def describe(result: dict) -> str:

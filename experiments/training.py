@@ -4,7 +4,10 @@
    are checked **before** any work: a problem is one line on stderr naming the value and
    the way out, exit status 2, nothing written (:func:`refuse`).
 2. The run folder gets ``config.json`` (the task and the agent's settings) and, after
-   every iteration of Table I, ``checkpoint.json``.
+   every iteration of Table I, ``checkpoint.json`` and a line of ``timeline.json`` (the
+   phase, the decisions so far and the training seconds then: the wall clock a learning
+   curve is drawn against, kept out of the model so that a seed's model is the same on
+   any machine).
 3. ``--resume`` continues only an unfinished run, from its own saved settings: a run that
    holds ``summary.json`` is left untouched, and a flag that contradicts the saved
    settings is refused, naming it. A run killed and resumed ends identical to one never
@@ -120,6 +123,7 @@ class TrainingRun:
         self.started = time.perf_counter()
         self.recorder = None
         self.pool = None
+        self.timeline = self._saved_timeline() if self.resumed else []
         self.write_config()
 
     # -- settings -------------------------------------------------------------------
@@ -137,6 +141,12 @@ class TrainingRun:
     def elapsed(self) -> float:
         """Training seconds, counting the runs this one resumes."""
         return self.elapsed_before + time.perf_counter() - self.started
+
+    def _saved_timeline(self) -> list:
+        try:
+            return list(json.loads(self.run.file("timeline.json").read_text()))
+        except (OSError, ValueError, TypeError):
+            return []  # a run from before timelines, or its file lost: the curve's seconds start here
 
     def _saved_settings(self, parser, task_class):
         folder = Path(self.args.out)
@@ -196,6 +206,12 @@ class TrainingRun:
         try:
             folder.mkdir(parents=True, exist_ok=True)
             agent.save(self.run.file("checkpoint.json"))
+            self.timeline.append({
+                "phase": agent.curve_[-1]["phase"] if agent.curve_ else None,
+                "decisions": sum(record["steps"] for record in agent.curve_),
+                "seconds": self.elapsed(),
+            })
+            self.run.write_json("timeline.json", self.timeline)
             self.write_config()
             if self.recorder is not None:
                 self.recorder.flush()
