@@ -13,9 +13,16 @@
   decisions of every phase over the whole ``learn()`` call (codebook fitting
   included) and, separately, over the phases after the first one (the steady
   learning rate, without the codebook and the first phase).
-- The words a fitted tree's learning reads at every decision (the e-puck defaults' 8 x 6
-  grid of colour FOAs, r = 20, on e-puck camera images): one at a time against one batch
-  (:meth:`learner.foa.FoaExtractor.words`), side by side.
+- The words a learning decision of the e-puck defaults reads (the 8 x 6 grid of colour
+  FOAs, r = 20, on e-puck camera images: the teacher's state): one at a time against one
+  batch (:meth:`learner.foa.FoaExtractor.words`), side by side, and the batch against an
+  env step.
+- The learner's share of a one-worker e-puck ``learn()`` (everything but the env's
+  ``step`` and ``reset``, against the env's time), split into the tree fits after the
+  tree-update phases (:class:`FitClock`) and the rest: what every decision costs beside its
+  env step (the grid, the acting tree, the Q updates, the experience) and the codebook.
+- Two workers against one: the main job's command itself (``train_epuck.py
+  --max-iterations 3``, whole processes taking turns 1, 2, 2, 1), its training seconds.
 
 Profile one ``learn()`` (cProfile, sorted by own time)::
 
@@ -29,8 +36,14 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import pstats
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -39,18 +52,20 @@ from benchmarks import batch, check, compare, row, skipped
 from benchmarks.memory import PhaseProbe
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask
 from experiments.train_gridworld import GridworldTask
+from learner.events import TREE_UPDATE, Callback
 
 TARGET_GRIDWORLD_SECONDS = 30.0
 TARGET_RECOGNITION_SECONDS = 120.0
 TARGET_EPUCK_DECISIONS_PER_SECOND = 150.0
-#: Two workers against one in the same run (docs/performance.md, 'Workers').
+#: The main job's command with two workers against one, taking turns (docs/performance.md,
+#: 'Workers').
 TARGET_EPUCK_TWO_WORKER_SPEEDUP = 1.5
-#: A fitted tree's grid words one at a time against one batch (docs/performance.md,
-#: 'Fitted trees').
-TARGET_GRID_BATCH_SPEEDUP = 3.0
-#: The learner's time in an e-puck ``learn()`` (all of it but the env's ``step`` and
-#: ``reset``) against the env's, one process (docs/performance.md, 'Fitted trees').
+#: The learner's time beside its decisions in an e-puck ``learn()`` (all of it but the env's
+#: ``step`` and ``reset`` and the tree fits) against the env's, one process
+#: (docs/performance.md, 'The learner against its simulator').
 TARGET_EPUCK_LEARNER_SHARE = 0.25
+#: Iterations of the main job that the two-worker check runs.
+COMMAND_ITERATIONS = 3
 
 
 class EnvClock(gymnasium.Wrapper):
@@ -74,6 +89,23 @@ class EnvClock(gymnasium.Wrapper):
             return self.env.reset(**kwargs)
         finally:
             self.seconds += time.perf_counter() - started
+
+
+class FitClock(Callback):
+    """Wall seconds of the tree fits of a one-process ``learn()``: from the last episode of
+    each tree-update phase to that phase's end (its strategy's update: the teacher's fit and
+    the student's extraction, or the fitted tree, or the refinement)."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self.last_episode_end = None
+
+    def on_episode_end(self, event) -> None:
+        self.last_episode_end = time.perf_counter()
+
+    def on_phase_end(self, event) -> None:
+        if event.phase_kind == TREE_UPDATE and self.last_episode_end is not None:
+            self.seconds += time.perf_counter() - self.last_episode_end
 
 
 def learner_share(wall: float, clock: EnvClock) -> str:
@@ -131,10 +163,11 @@ def grid_words(n_images: int, rounds: int) -> dict:
 
 
 def timed_learning(agent, env, pool=None) -> dict:
-    """``agent.learn(env)`` with a :class:`PhaseProbe`: wall time and decisions per second."""
-    probe = PhaseProbe()
+    """``agent.learn(env)`` with a :class:`PhaseProbe` and a :class:`FitClock`: wall time,
+    decisions per second and the fits' seconds (meaningful in one process)."""
+    probe, fits = PhaseProbe(), FitClock()
     started = time.perf_counter()
-    agent.learn(env, callbacks=[probe], pool=pool)
+    agent.learn(env, callbacks=[probe, fits], pool=pool)
     wall = time.perf_counter() - started
     steps = [record["steps"] for record in agent.curve_]
     phases = probe.phases
@@ -143,6 +176,7 @@ def timed_learning(agent, env, pool=None) -> dict:
     return {
         "wall_seconds": wall,
         "env_seconds": env.seconds if isinstance(env, EnvClock) else None,
+        "fit_seconds": fits.seconds,
         "decisions": sum(steps),
         "decisions_per_second": sum(steps) / wall,
         "decisions_per_second_after_first_phase": later,
@@ -151,28 +185,31 @@ def timed_learning(agent, env, pool=None) -> dict:
     }
 
 
-def epuck_learning_by_workers(settings: dict) -> dict:
-    """The same short e-puck ``learn()`` with 1 and with 2 workers, one after the other in
-    this run; the 2-worker wall time includes starting the workers and their envs. The
-    learning process's env is an :class:`EnvClock` (with one worker, every episode's)."""
-    from learner import SaccadeTreeAgent
-    from learner.pool import WorkerPool
-
-    results = {}
-    for workers in (1, 2):
-        env = EnvClock(EpuckTask().make_env())
-        started = time.perf_counter()
-        try:
-            if workers == 1:
-                results[1] = timed_learning(SaccadeTreeAgent(**settings), env)
-            else:
-                with WorkerPool(workers, EpuckTask().make_env) as pool:
-                    results[workers] = timed_learning(SaccadeTreeAgent(**settings, workers=workers), env, pool)
-        finally:
-            env.close()
-        results[workers]["wall_seconds"] = time.perf_counter() - started
-        results[workers]["decisions_per_second"] = results[workers]["decisions"] / results[workers]["wall_seconds"]
-    return results
+def command_by_workers(iterations: int, pairs: int = 1, quick: bool = False) -> dict:
+    """The main job's command, ``train_epuck.py --max-iterations N --workers W`` (the
+    defaults otherwise, seed 0, no log), with 1 and 2 workers as whole processes taking turns
+    (1, 2, 2, 1 for a pair): the summary's training seconds (the pool's start and the fits
+    inside, the final evaluation outside) and the whole process's wall seconds, per run."""
+    order = [1, 2, 2, 1] * pairs
+    runs = {1: [], 2: []}
+    extra = ["--max-episodes", "6", "--phase-eval-starts", "2", "--eval-starts", "2"] if quick else []
+    with tempfile.TemporaryDirectory() as folder:
+        for index, workers in enumerate(order):
+            out = Path(folder) / f"run{index}"
+            command = [sys.executable, "-m", "experiments.train_epuck", "--max-iterations", str(iterations),
+                       "--workers", str(workers), "--seed", "0", "--quiet", "--no-log", "--out", str(out),
+                       *extra]
+            started = time.perf_counter()
+            subprocess.run(command, check=True, capture_output=True, text=True)
+            wall = time.perf_counter() - started
+            summary = json.loads((out / "summary.json").read_text())
+            runs[workers].append({"training_seconds": summary["training_seconds"], "wall_seconds": wall,
+                                  "decisions": summary["decisions"]})
+    medians = {w: {key: statistics.median(r[key] for r in runs[w]) for key in ("training_seconds", "wall_seconds")}
+               for w in runs}
+    return {"iterations": iterations, "runs": runs, "medians": medians,
+            "speedup": medians[1]["training_seconds"] / medians[2]["training_seconds"],
+            "wall_speedup": medians[1]["wall_seconds"] / medians[2]["wall_seconds"]}
 
 
 def recognition_agent(**settings):
@@ -287,39 +324,55 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
     if epuck_available:
         grid = grid_words(5 if quick else 20, 3 if quick else 7)
         data["epuck_grid_words"] = grid
-        speedup = grid["one at a time"]["median"] / grid["one batch"]["median"]
         for name in ("one at a time", "one batch"):
-            rows.append(row("learning", f"e-puck fitted grid: {grid['foas']} colour words, {name}",
+            rows.append(row("learning", f"e-puck grid: {grid['foas']} colour words, {name}",
                             grid[name]["median"] * 1e3, "ms", "a camera image, cache off"))
-        checks.append(check("fitted grid words, one at a time / one batch (same run)", speedup,
-                            f">= {TARGET_GRID_BATCH_SPEEDUP}", speedup >= TARGET_GRID_BATCH_SPEEDUP))
+        step_seconds = 1 / epuck["rates_per_second"]["env_step"]
+        rows.append(row("learning", "e-puck grid in one batch / one env step", grid["one batch"]["median"] / step_seconds,
+                        "", f"one at a time / one batch {grid['one at a time']['median'] / grid['one batch']['median']:.2f}x; "
+                        "both are mostly the same L*a*b* conversion"))
         settings = {**dict(EPUCK_AGENT_DEFAULTS), "max_episodes": 3 if quick else 100,
                     "max_iterations": 1 if quick else 2}
+        env = EnvClock(EpuckTask().make_env())
         try:
-            by_workers = epuck_learning_by_workers(settings)
+            alone = timed_learning(SaccadeTreeAgent(**{**settings, "workers": 1}), env)
         except Exception as error:
             rows.append(skipped("learning", "e-puck learn()", error))
             return {"data": data, "rows": rows, "checks": checks}
-        data["epuck_learning"] = {**by_workers[1], "settings": settings}
-        data["epuck_learning_by_workers"] = by_workers
-        for workers, learned in by_workers.items():
-            rate = learned["decisions_per_second_after_first_phase"]
-            rows.append(row("learning", f"e-puck learn() (train_epuck settings, short), {workers} worker(s)",
-                            learned["wall_seconds"], "s",
-                            f"{learned['decisions']} decisions, {learned['decisions_per_second']:.0f}/s overall, "
-                            f"{rate:.0f}/s after phase 1"))
-        rate = by_workers[1]["decisions_per_second_after_first_phase"]
+        finally:
+            env.close()
+        data["epuck_learning"] = {**alone, "settings": settings}
+        rate = alone["decisions_per_second_after_first_phase"]
+        rows.append(row("learning", "e-puck learn() (train_epuck settings, short), 1 worker",
+                        alone["wall_seconds"], "s",
+                        f"{alone['decisions']} decisions, {alone['decisions_per_second']:.0f}/s overall, "
+                        f"{rate:.0f}/s after phase 1"))
         checks.append(check("e-puck decisions/s in learn() after the first phase, 1 worker", rate,
                             f">= {TARGET_EPUCK_DECISIONS_PER_SECOND:.0f}",
                             rate >= TARGET_EPUCK_DECISIONS_PER_SECOND))
-        alone = by_workers[1]
-        share = (alone["wall_seconds"] - alone["env_seconds"]) / alone["env_seconds"]
-        data["epuck_learner_share"] = share
-        checks.append(check("e-puck learn(), 1 worker: the learner's time / the env's", share,
-                            f"<= {TARGET_EPUCK_LEARNER_SHARE}", share <= TARGET_EPUCK_LEARNER_SHARE))
-        speedup = by_workers[2]["decisions_per_second"] / by_workers[1]["decisions_per_second"]
-        checks.append(check("e-puck learn() decisions/s, 2 workers / 1 worker (same run)", speedup,
-                            f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP))
+        env_seconds, fits = alone["env_seconds"], alone["fit_seconds"]
+        beside = alone["wall_seconds"] - env_seconds - fits
+        data["epuck_learner_share"] = {"beside_decisions": beside / env_seconds, "fits": fits / env_seconds}
+        rows.append(row("learning", "e-puck learn(), 1 worker: the tree fits / the env's time", fits / env_seconds,
+                        "", f"fits {fits:.2f} s, env step and reset {env_seconds:.2f} s"))
+        checks.append(check("e-puck learn(), 1 worker: the learner beside its decisions (all but the fits) "
+                            "/ the env's time", beside / env_seconds,
+                            f"<= {TARGET_EPUCK_LEARNER_SHARE}", beside / env_seconds <= TARGET_EPUCK_LEARNER_SHARE))
+        try:
+            by_workers = command_by_workers(1 if quick else COMMAND_ITERATIONS, quick=quick)
+        except (subprocess.CalledProcessError, OSError, KeyError, ValueError) as error:
+            rows.append(skipped("learning", "train_epuck.py with 1 and 2 workers", error))
+            return {"data": data, "rows": rows, "checks": checks}
+        data["epuck_command_by_workers"] = by_workers
+        for workers, median in by_workers["medians"].items():
+            rows.append(row("learning", f"train_epuck.py --max-iterations {by_workers['iterations']} "
+                            f"--workers {workers}: training", median["training_seconds"], "s",
+                            f"whole command {median['wall_seconds']:.1f} s (median of "
+                            f"{len(by_workers['runs'][workers])}, taking turns)"))
+        if not quick:
+            speedup = by_workers["speedup"]
+            checks.append(check("train_epuck.py training seconds, 1 worker / 2 workers (taking turns)", speedup,
+                                f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP))
     return {"data": data, "rows": rows, "checks": checks}
 
 

@@ -15,6 +15,7 @@ COMMANDS = {
     "audit-epuck": "audit_epuck",
     "probe-epuck": "probe_epuck",
     "tradeoff-epuck": "tradeoff_epuck",
+    "curves-epuck": "curves_epuck",
     "epuck-baselines": "epuck_baselines",
     "epuck-video": "epuck_video",
     "epuck-pictures": "epuck_pictures",

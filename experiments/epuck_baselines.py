@@ -261,6 +261,13 @@ def main(argv=None) -> list[dict]:
         default=8192,
         help="--method ppo --save: steps between the checkpoints of the curve (default: 8192)",
     )
+    parser.add_argument(
+        "--validation-starts",
+        type=int,
+        default=EpuckTask.phase_eval_starts,
+        help="--method ppo --save: the validation starts each checkpoint is evaluated from, "
+        f"the tree's after every policy phase (default: {EpuckTask.phase_eval_starts})",
+    )
     runkit.add_dataclass_arguments(parser, ppo_baseline.PpoSettings, title="ppo (--method ppo)")
     args = parser.parse_args(argv)
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
@@ -277,12 +284,13 @@ def main(argv=None) -> list[dict]:
     if "ppo" in kinds:
         if args.save and args.save.exists() and not args.save.is_dir():
             runkit.refuse(f"--save {args.save} is a file; --method ppo saves into a run folder")
-        if args.checkpoint_every < 1:
-            runkit.refuse(f"--checkpoint-every must be >= 1, got {args.checkpoint_every}")
+        if args.checkpoint_every < 1 or args.validation_starts < 1:
+            runkit.refuse("--checkpoint-every and --validation-starts must be >= 1, got "
+                          f"{args.checkpoint_every} and {args.validation_starts}")
         if settings.problems():
             runkit.refuse("; ".join(settings.problems()))
         ppo_baseline.require_sb3()
-    task = EpuckTask(eval_starts=args.starts, walls=args.walls)
+    task = EpuckTask(eval_starts=args.starts, walls=args.walls, phase_eval_starts=args.validation_starts)
     results = []
     for kind in kinds:
         if kind == "ppo":

@@ -143,10 +143,13 @@ class TrainingRun:
         return self.elapsed_before + time.perf_counter() - self.started
 
     def _saved_timeline(self) -> list:
+        """The interrupted run's stamps of the iterations its checkpoint holds."""
         try:
-            return list(json.loads(self.run.file("timeline.json").read_text()))
+            saved = list(json.loads(self.run.file("timeline.json").read_text()))
         except (OSError, ValueError, TypeError):
             return []  # a run from before timelines, or its file lost: the curve's seconds start here
+        last = self.agent.curve_[-1]["phase"] if self.agent.curve_ else -1
+        return [entry for entry in saved if entry.get("phase") is not None and entry["phase"] <= last]
 
     def _saved_settings(self, parser, task_class):
         folder = Path(self.args.out)
@@ -205,13 +208,13 @@ class TrainingRun:
         log_lost = self.recorder is not None and not Path(self.recorder.path).exists()
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            agent.save(self.run.file("checkpoint.json"))
             self.timeline.append({
                 "phase": agent.curve_[-1]["phase"] if agent.curve_ else None,
                 "decisions": sum(record["steps"] for record in agent.curve_),
                 "seconds": self.elapsed(),
             })
-            self.run.write_json("timeline.json", self.timeline)
+            self.run.write_json("timeline.json", self.timeline)  # before the checkpoint: a resume
+            agent.save(self.run.file("checkpoint.json"))  # drops a stamp the checkpoint lacks
             self.write_config()
             if self.recorder is not None:
                 self.recorder.flush()

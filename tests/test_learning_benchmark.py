@@ -1,11 +1,13 @@
-"""The split of a learn() between the env and the learner (benchmarks.learning.EnvClock)."""
+"""The split of a learn() between the env, the tree fits and the rest of the learner
+(benchmarks.learning.EnvClock, FitClock)."""
 
 import gymnasium
 import numpy as np
 import pytest
 
 import benchmarks.learning
-from benchmarks.learning import EnvClock, learner_share
+from benchmarks.learning import EnvClock, FitClock, learner_share
+from learner.events import POLICY, TREE_UPDATE
 
 
 class FakeClock:
@@ -52,3 +54,21 @@ def test_the_clock_counts_the_env_and_not_its_caller(monkeypatch):
     share = learner_share(fake.now, clock)
     assert share.startswith(f"env step and reset {clock.seconds:.2f} s") and "% of the env's time" in share
     assert "75% of the env's time" in share  # the learner's 0.06 s against the env's 0.08 s
+
+
+class Phase:
+    def __init__(self, kind):
+        self.phase_kind = kind
+
+
+def test_the_fit_clock_counts_from_a_tree_update_phase_last_episode_to_its_end(monkeypatch):
+    fake = FakeClock()
+    monkeypatch.setattr(benchmarks.learning, "time", fake)
+    fits = FitClock()
+    for kind, fit in ((TREE_UPDATE, 0.5), (POLICY, 0.25), (TREE_UPDATE, 1.0)):
+        for _ in range(2):
+            fake.advance(0.1)  # an episode
+            fits.on_episode_end(None)
+        fake.advance(fit)  # a fit after a tree-update phase; a policy phase's Q bookkeeping
+        fits.on_phase_end(Phase(kind))
+    assert fits.seconds == pytest.approx(1.5)  # the two fits, not the policy phase's 0.25 s

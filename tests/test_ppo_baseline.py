@@ -4,6 +4,7 @@ The PPO run is skipped where stable-baselines3 is not installed (the ``sb3`` ext
 """
 
 import importlib.util
+import json
 
 import numpy as np
 import pytest
@@ -47,7 +48,8 @@ def test_each_downscaled_pixel_is_the_mean_of_its_4x4_camera_block():
         (["--frames", "0"], "--frames must be >= 1"),
         (["--width", "20"], "must be >= 36"),
         (["--gamma", "1.5"], "--gamma must lie in"),
-        (["--save", "table.json"], "--method ppo has none"),
+        (["--save", __file__], "saves into a run folder"),
+        (["--checkpoint-every", "0"], "--checkpoint-every and --validation-starts must be >= 1"),
     ],
 )
 def test_bad_ppo_flags_are_refused_in_one_line(flags, message, capsys):
@@ -84,3 +86,24 @@ def test_ppo_trains_a_few_hundred_steps_and_is_evaluated_beside_random(tmp_path)
         assert rates["success_rate"] + rates["collision_rate"] + rates["timeout_rate"] == pytest.approx(1)
     assert result["network_input_pixels"] == 64 * 48 < result["pixels_read_per_decision"] == 320 * 240
     assert result["training_seconds"] > 0 and summary.exists()
+
+
+@pytest.mark.skipif(not HAVE_SB3, reason='stable-baselines3 is not installed (pip install -e ".[sb3]")')
+def test_a_saved_ppo_run_keeps_its_checkpoints_and_their_validation_curve(tmp_path):
+    from stable_baselines3 import PPO
+
+    flags = ["--n-envs", "2", "--n-steps", "64", "--batch-size", "64", "--n-epochs", "1"]
+    (result,) = epuck_baselines.main(
+        ["--method", "ppo", "--steps", "384", "--starts", "2", "--save", str(tmp_path / "run"),
+         "--checkpoint-every", "128", "--validation-starts", "2", *flags]
+    )
+    run = tmp_path / "run"
+    curve = json.loads((run / "curve.json").read_text())
+    # a checkpoint at each rollout start past a mark (128, 256) and the last model (384)
+    assert [point["steps"] for point in curve] == [128, 256, 384] == [p["steps"] for p in result["validation_curve"]]
+    seconds = [point["seconds"] for point in curve]
+    assert 0 < seconds[0] < seconds[1] < seconds[2] <= result["training_seconds"] + 1e-9
+    assert all(point["validation_success"] in (0.0, 0.5, 1.0) for point in curve)  # of 2 starts
+    assert json.loads((run / "summary.json").read_text())["steps"] == 384
+    model = PPO.load(run / "model.zip", device="cpu")  # the last model, loadable
+    assert model.num_timesteps == 384 and (run / "checkpoints" / "steps_128.zip").exists()

@@ -120,6 +120,37 @@ def test_replay_sizes_give_each_topics_bytes_per_recorded_decision(whole_run):
 
 
 @pytest.mark.slow
+def test_the_timeline_stamps_every_iteration_and_the_curves_command_draws_it(whole_run, tmp_path):
+    from experiments import curves_epuck
+
+    agent = SaccadeTreeAgent.load(whole_run / "model.json")
+    summary = json.loads((whole_run / "summary.json").read_text())
+    timeline = json.loads((whole_run / "timeline.json").read_text())
+    policy = [r["phase"] for r in agent.curve_ if r["kind"] == "policy"]
+    assert [entry["phase"] for entry in timeline] == policy  # one stamp an iteration, at its end
+    assert timeline[-1]["decisions"] == summary["decisions"]
+    seconds = [entry["seconds"] for entry in timeline]
+    assert 0 < seconds[0] <= seconds[-1] <= summary["training_seconds"] and seconds == sorted(seconds)
+    # the tree's curve: env steps = the codebook's walk + the decisions so far
+    curve = curves_epuck.tree_curve(whole_run)
+    assert curve[-1]["steps"] == agent.config.codebook_images + summary["decisions"]
+    assert [p["validation_success"] for p in curve] == [
+        r["greedy_success"] for r in agent.curve_ if r["kind"] == "policy"]
+    ppo = tmp_path / "ppo"
+    ppo.mkdir()
+    (ppo / "curve.json").write_text(json.dumps([
+        {"steps": 1000, "seconds": 10.0, "validation_success": 0.4},
+        {"steps": 2000, "seconds": 20.0, "validation_success": 0.85},
+        {"steps": 3000, "seconds": 30.0, "validation_success": 0.8},
+    ]))
+    out = tmp_path / "img" / "curves.png"
+    result = curves_epuck.main(["--tree", str(whole_run), "--ppo", str(ppo), str(ppo), "--out", str(out)])
+    assert out.is_file() and json.loads(out.with_suffix(".json").read_text())["reaching"] == result["reaching"]
+    reached = {(r["learner"], r["threshold"]): r for r in result["reaching"]}
+    assert reached["PPO", 0.5]["steps"] == [2000, 2000] and reached["PPO", 0.8]["seconds"] == [20.0, 20.0]
+    assert reached["PPO", 0.9]["steps"] == [None, None]  # never reached: the table says so
+
+
 def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path):
     out = tmp_path / "killed"
     process = subprocess.Popen(
@@ -141,6 +172,8 @@ def test_resume_after_sigkill_gives_the_uninterrupted_model(whole_run, tmp_path)
     whole = json.loads((whole_run / "model.json").read_text())
     for key in ("tree", "q_table", "codebook"):
         assert resumed[key] == whole[key], key
+    stamped = [entry["phase"] for entry in json.loads((out / "timeline.json").read_text())]
+    assert stamped == [entry["phase"] for entry in json.loads((whole_run / "timeline.json").read_text())]
 
 
 def test_keep_turning_diagnostic_repeats_a_turn_instead_of_undoing_it():
