@@ -4,7 +4,10 @@ A training run draws both with the defaults (experiments/plots.py): at most
 ``--max-boxes`` boxes in the picture's bottom row, the most visited nodes opened first
 and every other subtree folded into one box (its test, leaves, visits and best
 action). This command draws them again from the run's ``model.json`` (or any
-``checkpoint.json`` / ``best.json``), e.g. wider, or cut at a depth.
+``checkpoint.json`` / ``best.json``), e.g. wider, or cut at a depth. An e-puck model's
+test nodes get their camera frames from short greedy episodes on its training task
+(``config.json`` beside it, as train_epuck.py draws them; ``--no-frames``: none, and no
+MuJoCo render); other models' tests are drawn without frames.
 
 Examples
 --------
@@ -18,9 +21,11 @@ import argparse
 import os
 from pathlib import Path
 
-from experiments.plots import MAX_BOXES, draw_tree_pictures
+from experiments.epuck import training_task
+from experiments.plots import MAX_BOXES, camera_episodes, draw_tree_pictures
 from experiments.runkit import refuse
 from learner import SaccadeTreeAgent
+from sim.epuck import ACTION_NAMES as EPUCK_ACTIONS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--depth", type=int, default=None, help="fold every subtree below this depth (default: none)"
     )
+    parser.add_argument(
+        "--no-frames", action="store_true",
+        help="draw an e-puck model's tests without camera frames (renders nothing)",
+    )
     args = parser.parse_args(argv)
     if args.max_boxes < 1:
         refuse(f"--max-boxes must be >= 1, got {args.max_boxes}")
@@ -60,6 +69,20 @@ def main(argv: list[str] | None = None) -> int:
         refuse(error)
     if not os.access(out, os.W_OK):
         refuse(f"--out {out} is not writable; choose another folder")
-    png, page = draw_tree_pictures(agent, out, max_boxes=args.max_boxes, max_depth=args.depth)
+    episodes = () if args.no_frames else epuck_episodes(agent, args.model)
+    png, page = draw_tree_pictures(agent, out, max_boxes=args.max_boxes, max_depth=args.depth,
+                                   episodes=episodes)
     print(f"{png}\n{page} ({len(agent.tree_.nodes)} nodes, {agent.tree_.n_leaves} leaves)")
     return 0
+
+
+def epuck_episodes(agent, model: Path) -> list:
+    """:func:`experiments.plots.camera_episodes` on the e-puck task the model was trained on,
+    for an e-puck model (its actions are the e-puck's); none for any other."""
+    if tuple(agent.action_names_) != EPUCK_ACTIONS:
+        return []
+    env = training_task(model).make_env()
+    try:
+        return camera_episodes(agent, env)
+    finally:
+        env.close()

@@ -9,9 +9,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.offsetbox import AnnotationBbox, OffsetImage
 
 from experiments.tree_page import write_tree_page
-from experiments.tree_view import TreeView
+from experiments.tree_view import TreeView, ink, percent
 
 DPI = 110
 MAX_PIXELS = 4000
@@ -22,11 +23,33 @@ _MAX_INCHES = MAX_PIXELS / DPI
 _LEVEL_INCHES, _MARGIN_INCHES, _BOX_INCHES = 1.6, 2.5, 0.9
 MAX_LEVELS = int((_MAX_INCHES - _MARGIN_INCHES - 0.5) // _LEVEL_INCHES)
 """The levels below the root ``tree.png`` shows at most: deeper subtrees fold."""
+FRAME_INCHES = 0.8
+"""The width of a test node's camera frame on ``tree.png`` (less where the boxes are closer)."""
 
 
 def picture_opened(view: TreeView, max_boxes: int = MAX_BOXES, max_depth: int | None = None) -> set[int]:
     """The internal nodes ``tree.png`` opens (and ``tree.html`` opens first)."""
     return view.expanded(max_boxes, MAX_LEVELS if max_depth is None else min(max_depth, MAX_LEVELS))
+
+
+def camera_episodes(agent, env, seeds=range(7, 19), steps: int = 10) -> list[list]:
+    """The camera images of the agent's greedy episodes from ``env.reset(seed=s)``, at most
+    ``steps`` each: images such as it meets, to show on the tree's test nodes
+    (:func:`draw_tree_pictures`). The first seeds are the starts of train_epuck.py's
+    ``scanpaths.png``; 12 of 10 steps render in about a second on the e-puck."""
+    episodes = []
+    for seed in seeds:
+        observation, _ = env.reset(seed=int(seed))
+        agent.begin_episode()
+        images = []
+        for _ in range(steps):
+            images.append(observation[agent.config.observation_key] if isinstance(observation, dict)
+                          else observation)
+            observation, _, terminated, truncated, _ = env.step(agent.act(observation))
+            if terminated or truncated:
+                break
+        episodes.append(images)
+    return episodes
 
 
 def draw_tree_pictures(
@@ -35,10 +58,13 @@ def draw_tree_pictures(
     leaf_labels: dict[int, str] | None = None,
     max_boxes: int = MAX_BOXES,
     max_depth: int | None = None,
+    episodes=(),
 ) -> tuple[Path, Path]:
     """A run's ``tree.png`` (:func:`draw_tree`) and ``tree.html``, the whole tree to explore
-    (:mod:`experiments.tree_page`), opening first what the picture shows."""
-    view = TreeView.of_agent(agent)
+    (:mod:`experiments.tree_page`), opening first what the picture shows. ``episodes``
+    (lists of camera images, e.g. :func:`camera_episodes`) give the test nodes they reach
+    their frames (:meth:`TreeView.of_agent`)."""
+    view = TreeView.of_agent(agent, episodes)
     png = draw_tree(agent, Path(folder) / "tree.png", leaf_labels, max_boxes=max_boxes,
                     max_depth=max_depth, view=view)
     page = write_tree_page(view, Path(folder) / "tree.html", picture_opened(view, max_boxes, max_depth),
@@ -93,12 +119,18 @@ def tree_figure(
     than :data:`MAX_BOXES` leaves or :data:`MAX_LEVELS` levels shows its most visited
     nodes and stays at most :data:`MAX_PIXELS` on its long side. ``leaf_labels`` (leaf id
     -> text) shows, e.g., the grid cells classified under each leaf.
+
+    What each shows (experiments/tree_view.py): a test with a frame is that camera image
+    with its FOA circled, its test's text below; an edge of a word is a swatch of the
+    word's colour with its number; a leaf is its action's arrow with its share of the
+    visits (and its id, small, beside it).
     """
     shown = view.shown(opened)
     positions = _layout(view, opened)
     n_boxes = sum(1 for node_id in shown if node_id not in opened)
     n_folded = sum(1 for node_id in shown if node_id not in opened and not view.nodes[node_id].is_leaf)
     spacing = min(_BOX_INCHES, (_MAX_INCHES - 2) / n_boxes)
+    frame_pixels = round(min(FRAME_INCHES, 0.9 * spacing) * DPI)
     depth = max(-y for _, y in positions.values())
     figure, axes = plt.subplots(
         figsize=(max(6.0, spacing * n_boxes + 2), _LEVEL_INCHES * depth + _MARGIN_INCHES)
@@ -110,45 +142,74 @@ def tree_figure(
             for child in node.children:
                 cx, cy = positions[child]
                 axes.plot([x, cx], [y, cy], color="0.6", lw=1, zorder=1)
-                axes.text(
-                    (x + cx) / 2,
-                    (y + cy) / 2,
-                    view.nodes[child].edge,
-                    color="tab:blue",
-                    fontsize=7,
-                    ha="center",
-                    va="center",
-                    bbox={"fc": "white", "ec": "none", "pad": 0.5},
-                )
+                _edge_label(axes, ((x + cx) / 2, (y + cy) / 2), view.nodes[child])
         if node.is_leaf:
-            axes.scatter([x], [y], s=500, color="tab:orange", zorder=2)
-            axes.text(x, y, f"{node.id}", ha="center", va="center", fontsize=7, zorder=3)
-            below = node.action if not leaf_labels else f"{node.action}\n{leaf_labels.get(node.id, '')}"
-            axes.text(x, y - 0.32, below, ha="center", va="top", fontsize=7)
+            _leaf(axes, (x, y), node, leaf_labels)
+            continue
+        colour = "tab:blue" if node.kind == "history" else "tab:green"
+        below = 0.0  # points from the node's centre down to where its text starts
+        if node_id in view.frames:
+            below = _frame(axes, (x, y), view.frames[node_id].thumbnail(frame_pixels), colour)
         elif node_id in opened:
-            colour = "tab:blue" if node.kind == "history" else "tab:green"
             axes.scatter([x], [y], s=900, color=colour, alpha=0.3, zorder=2)
-            axes.text(x, y, node.label, ha="center", va="center", fontsize=6, zorder=3)
+        if node_id in opened:
+            text = node.label.replace("\n", " ") if below else node.label
+            axes.annotate(text, (x, y), xytext=(0, -below), textcoords="offset points", ha="center",
+                          va="top" if below else "center", fontsize=6, zorder=4,
+                          bbox={"fc": "white", "ec": "none", "pad": 0.3, "alpha": 0.8} if below else None)
         else:
-            axes.text(
-                x,
-                y,
+            axes.annotate(
                 f"{node.label}\n{node.n_leaves} leaves\n{node.visits} visits\n"
-                f"best {node.action} {node.share:.0%}",
-                ha="center",
-                va="top",
-                fontsize=6,
-                zorder=3,
-                bbox={"boxstyle": "round", "fc": "0.92", "ec": "0.5"},
+                f"best {node.arrow} {percent(node.share)}",
+                (x, y), xytext=(0, -below), textcoords="offset points", ha="center", va="top",
+                fontsize=6, zorder=3, bbox={"boxstyle": "round", "fc": "0.92", "ec": "0.5"},
             )
     heading = title or f"{view.n_leaves} states, average depth {view.average_depth:.2f}"
     if n_folded:
         heading += f"\n{n_folded} subtrees folded into grey boxes (their leaves, visits and best action)"
+    legend = view.legend()
+    if legend:
+        heading += "\n" + legend
     axes.set_title(heading)
     axes.axis("off")
     axes.set_ylim(-depth - 1.2, 0.6)
     figure.tight_layout()
     return figure
+
+
+def _edge_label(axes, at, child) -> None:
+    """The value on the edge into ``child``: a swatch of its word's colour, else plain text
+    (an action's arrow, one character, larger)."""
+    fill = child.swatch or "white"
+    glyph = len(child.edge) == 1 and not child.swatch
+    axes.text(*at, child.edge, color=ink(fill) if child.swatch else "tab:blue", fontsize=10 if glyph else 7,
+              ha="center", va="center", zorder=3,
+              bbox={"fc": fill, "ec": "0.4" if child.swatch else "none", "pad": 1.2 if child.swatch else 0.5})
+
+
+def _leaf(axes, at, node, leaf_labels) -> None:
+    """A leaf: its action's arrow in the orange disc, its id beside it, its share of the
+    visits (and its ``leaf_labels`` text) below."""
+    x, y = at
+    axes.scatter([x], [y], s=500, color="tab:orange", zorder=2)
+    large = len(node.arrow) == 1  # an arrow, else a name (``class 3``) that must fit the disc
+    axes.text(x, y, node.arrow, ha="center", va="center", fontsize=12 if large else 6, zorder=3)
+    axes.annotate(f"{node.id}", at, xytext=(9, 9), textcoords="offset points", fontsize=5,
+                  color="0.4", ha="left", va="bottom")
+    below = [] if node.of_visits is None else [f"{percent(node.of_visits)} of visits"]
+    if leaf_labels:
+        below.append(leaf_labels.get(node.id, ""))
+    if below:
+        axes.text(x, y - 0.32, "\n".join(below), ha="center", va="top", fontsize=7)
+
+
+def _frame(axes, at, thumbnail, colour) -> float:
+    """Draw ``thumbnail`` (pixels at :data:`DPI`) centred on ``at`` with a ``colour`` border;
+    returns its half height in points, where the node's text goes below it."""
+    image = OffsetImage(thumbnail, zoom=72 / DPI)  # one thumbnail pixel a pixel of tree.png
+    axes.add_artist(AnnotationBbox(image, at, frameon=True, pad=0.1, zorder=2,
+                                   bboxprops={"edgecolor": colour, "linewidth": 1.5}))
+    return thumbnail.shape[0] * 72 / DPI / 2 + 2
 
 
 def plot_learning_curve(

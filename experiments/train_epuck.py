@@ -12,7 +12,8 @@ holds config.json, checkpoint.json (after every iteration), model.json (the last
 model; with --keep-best the best policy phase's on the validation starts, best.json that
 model so far and final_model.json the last phase's), summary.json, tree.png (the tree's
 top, folded), tree.html
-(the whole tree to explore in a browser), scanpaths.png, learning_curve.png and log.mcap;
+(the whole tree to explore in a browser; both show each test's FOA on a camera frame from
+12 short greedy episodes), scanpaths.png, learning_curve.png and log.mcap;
 the summary prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 
     python scripts/train_epuck.py                          # defaults
@@ -33,7 +34,7 @@ import numpy as np
 
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
-from experiments.plots import draw_tree_pictures, plot_learning_curve
+from experiments.plots import camera_episodes, draw_tree_pictures, plot_learning_curve
 from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
 from learner.jsonable import write_atomically
@@ -154,15 +155,19 @@ def main(argv=None) -> dict:
             agent, kept_phase, final_validation = keep_the_better(agent, best_file, env, task, training.pool)
             if recorder is not None and agent is not final:  # the log ends with the kept tree
                 recorder.on_tree_change(final.clock_ns_, agent.tree_.to_dict())
+        agent.save(run.file("model.json"))
+        agent.save(checkpoint)
+        final_file = "model.json"
+        if final is not agent:  # the last phase's model too, to evaluate or audit it
+            final_file = "final_model.json"
+            final.save(run.file(final_file))
+        # the kept tree with frames of the images it meets, drawn into the log too (docs/foxglove.md)
+        tree_png, _ = draw_tree_pictures(agent, run.path, episodes=camera_episodes(agent, env))
+        if recorder is not None:
+            recorder.on_tree_picture(final.clock_ns_, tree_png.read_bytes())
     finally:
         if recorder is not None:
             recorder.close()
-    agent.save(run.file("model.json"))
-    agent.save(checkpoint)
-    final_file = "model.json"
-    if final is not agent:  # the last phase's model too, to evaluate or audit it
-        final_file = "final_model.json"
-        final.save(run.file(final_file))
     try:  # the kept model and, where it is another, the final one, on the held-out starts
         evaluation = evaluate(agent, task.eval_starts, task.eval_seed, env, training.pool)
         final_rates = (evaluation if final is agent
@@ -219,7 +224,6 @@ def main(argv=None) -> dict:
         "log_bytes_per_decision": runkit.log_bytes(args, run) / max(decisions, 1),
         "seed": agent.config.seed,
     }
-    draw_tree_pictures(agent, run.path)
     scanpath_picture(agent, env, run.file("scanpaths.png"))
     plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
     runkit.write_summary(args, run, summary)

@@ -6,23 +6,41 @@ and needs no network (no library, nothing fetched). The page opens folded as
 wheel zooms, and the bar above opens the tree to a depth, opens it whole, fits it to
 the window or finds a node by id. ``tree.html#all`` opens with every node shown.
 docs/foxglove.md ('The tree') has a screenshot.
+
+As on ``tree.png``, a test with a frame shows it (a JPEG thumbnail in the page, at most
+:data:`MAX_THUMBNAILS` of them, those of the nodes the page opens with first, so that a
+large tree's page stays small), a word's edge its colour swatch and a leaf its action's
+arrow and share of the visits.
 """
 
 from __future__ import annotations
 
+import base64
 import html
 import json
 from pathlib import Path
 
-from experiments.tree_view import TreeView
+import cv2
+
+from experiments.tree_view import TreeView, ink
+
+THUMBNAIL_WIDTH = 80
+"""The width of a test's frame in the page, in pixels (60 high for the e-puck's 4:3)."""
+MAX_THUMBNAILS = 200
+"""Frames in one page at most: about 2.7 KB each (a JPEG in base64), 540 KB in all."""
 
 
 def page_data(view: TreeView, opened: set[int], leaf_labels: dict[int, str] | None = None) -> dict:
     """The page's JSON: every node of ``view`` and the nodes it opens with."""
     leaf_labels = leaf_labels or {}
+    shown = view.shown(opened)  # the frames of the nodes shown as the page opens come first
+    order = shown + sorted(set(view.nodes) - set(shown), key=view.rank.get)
+    framed = [node_id for node_id in order if node_id in view.frames]
+    frames = {n: thumbnail_uri(view.frames[n].thumbnail(THUMBNAIL_WIDTH)) for n in framed[:MAX_THUMBNAILS]}
     return {
         "root": view.root,
         "opened": sorted(opened),
+        "legend": view.legend(),
         "nodes": [
             {
                 "id": node.id,
@@ -32,15 +50,29 @@ def page_data(view: TreeView, opened: set[int], leaf_labels: dict[int, str] | No
                 "label": node.label,
                 "kind": node.kind,
                 "edge": node.edge,
+                "swatch": node.swatch,
+                "ink": node.swatch and ink(node.swatch),
                 "visits": node.visits,
+                "of_visits": None if node.of_visits is None else round(node.of_visits, 4),
                 "leaves": node.n_leaves,
                 "action": node.action,
+                "arrow": node.arrow,
                 "share": round(node.share, 3),
                 "note": leaf_labels.get(node.id, ""),
+                "frame": frames.get(node.id),
             }
             for node in view.nodes.values()  # level order
         ],
     }
+
+
+def thumbnail_uri(rgb) -> str:
+    """An RGB thumbnail as a ``data:`` URI of a JPEG: a quarter of a PNG's size (2 KB against
+    9 KB for the e-puck's 80x60), and a frame is only there to be recognised."""
+    ok, encoded = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 85])
+    if not ok:
+        raise RuntimeError(f"OpenCV could not JPEG-encode a thumbnail of shape {rgb.shape}")
+    return "data:image/jpeg;base64," + base64.b64encode(encoded.tobytes()).decode("ascii")
 
 
 def write_tree_page(
@@ -73,13 +105,15 @@ _PAGE = """<!DOCTYPE html>
          border-bottom: 1px solid #ccc; z-index: 1; }
   #bar b { margin-right: 12px; }
   #bar input { width: 4em; }
-  #hint { color: #666; margin-left: 12px; }
+  #hint, #legend { color: #666; margin-left: 12px; }
   svg { position: absolute; top: 0; left: 0; width: 100%; height: 100%; cursor: grab; }
   svg.panning { cursor: grabbing; }
   .node { cursor: pointer; }
   .leaf { cursor: default; }
   text { font-size: 10px; text-anchor: middle; dominant-baseline: middle; pointer-events: none; }
   .edge-label { fill: #1f77b4; }
+  .leaf-id { fill: #666; font-size: 8px; text-anchor: start; }
+  .arrow { font-size: 16px; }
   .found circle, .found rect { stroke: #d62728; stroke-width: 3; }
 </style>
 </head>
@@ -92,6 +126,7 @@ _PAGE = """<!DOCTYPE html>
   <button id="fit">fit</button>
   <label>node <input id="find" type="number" min="0"></label>
   <span id="hint"></span>
+  <span id="legend"></span>
 </div>
 <svg id="view"><g id="scene"></g></svg>
 <script type="application/json" id="tree-data">__DATA__</script>
@@ -149,7 +184,28 @@ function layout() {
   return position;
 }
 
-function percent(share) { return Math.round(100 * share) + "%"; }
+function percent(share) {  // as experiments/tree_view.py's percent
+  return share > 0 && share < 0.005 ? "<1%" : Math.round(100 * share) + "%";
+}
+
+const FW = 80, FH = 60;  // a test's frame
+
+function edgeLabel(parent, child, x, y) {
+  // The edge's value: on its word's colour swatch, else on white.
+  const width = 7 * [...child.edge].length + 4;
+  make("rect", { x: x - width / 2, y: y - 7, width: width, height: 14, fill: child.swatch || "white",
+                 stroke: child.swatch ? "#666" : "none" }, parent);
+  const glyph = [...child.edge].length === 1 && !child.swatch;  // an action's arrow: larger
+  lines(parent, child.edge, x, y, child.swatch ? { fill: child.ink } : { class: "edge-label" + (glyph ? " arrow" : "") });
+}
+
+function frame(g, node, x, y, colour) {
+  // The camera image that reached the test, its FOA circled; returns where its text goes.
+  make("image", { href: node.frame, x: x - FW / 2, y: y - FH / 2, width: FW, height: FH }, g);
+  make("rect", { x: x - FW / 2, y: y - FH / 2, width: FW, height: FH, fill: "none",
+                 stroke: colour, "stroke-width": 2 }, g);
+  return FH / 2 + 2;
+}
 
 function render() {
   const position = layout();
@@ -161,10 +217,7 @@ function render() {
       for (const child of node.children) {
         const [cx, cy] = position.get(child);
         make("line", { x1: x, y1: y, x2: cx, y2: cy, stroke: "#999" }, edges);
-        const label = nodes.get(child).edge;
-        make("rect", { x: (x + cx) / 2 - 3.5 * label.length - 2, y: (y + cy) / 2 - 7,
-                       width: 7 * label.length + 4, height: 14, fill: "white" }, edges);
-        lines(edges, label, (x + cx) / 2, (y + cy) / 2, { class: "edge-label" });
+        edgeLabel(edges, nodes.get(child), (x + cx) / 2, (y + cy) / 2);
       }
     }
     const leaf = !node.children.length;
@@ -173,27 +226,35 @@ function render() {
     make("title", {}, g).textContent =
       `node ${id}: ${leaf ? "leaf" : node.label.replace(/\n/g, " ")}\n` +
       `${node.visits} visits, ${node.leaves} leaves, best ${node.action} (${percent(node.share)})`;
+    const colour = node.kind === "history" ? "#1f77b4" : "#2ca02c";
     if (leaf) {
       make("circle", { cx: x, cy: y, r: 14, fill: "#ff7f0e" }, g);
-      lines(g, String(id), x, y);
-      lines(g, node.action + (node.note ? "\n" + node.note : ""), x, y + 30);
+      lines(g, node.arrow, x, y, [...node.arrow].length === 1 ? { class: "arrow" } : {});
+      lines(g, String(id), x + 12, y - 14, { class: "leaf-id" });
+      const below = [node.of_visits === null ? "" : percent(node.of_visits) + " of visits", node.note];
+      lines(g, below.filter(Boolean).join("\n"), x, y + 30);
     } else if (open.has(id)) {
-      make("circle", { cx: x, cy: y, r: 26, fill: node.kind === "history" ? "#1f77b4" : "#2ca02c",
-                       "fill-opacity": 0.3 }, g);
-      lines(g, node.label, x, y);
+      if (node.frame) {
+        lines(g, node.label.replace(/\n/g, " "), x, y + frame(g, node, x, y, colour) + 6);
+      } else {
+        make("circle", { cx: x, cy: y, r: 26, fill: colour, "fill-opacity": 0.3 }, g);
+        lines(g, node.label, x, y);
+      }
     } else {
+      const top = node.frame ? frame(g, node, x, y, colour) : -8;
       const text = `${node.label}\n${node.leaves} leaves\n${node.visits} visits\n` +
-                   `best ${node.action} ${percent(node.share)}`;
+                   `best ${node.arrow} ${percent(node.share)}`;
       const rows = text.split("\n").length;
-      make("rect", { x: x - 44, y: y - 8, width: 88, height: 12 * rows + 8, rx: 5,
+      make("rect", { x: x - 44, y: y + top, width: 88, height: 12 * rows + 8, rx: 5,
                      fill: "#ebebeb", stroke: "#888" }, g);
-      lines(g, text, x, y - 2 + 6 * rows);
+      lines(g, text, x, y + top + 6 + 6 * rows);
     }
     if (!leaf) g.addEventListener("click", () => { if (!dragged) toggle(id); });
   }
   document.getElementById("hint").textContent =
     `${nodes.size} nodes, ${position.size} shown; click a test to fold or open it, ` +
     "drag to pan, wheel to zoom";
+  document.getElementById("legend").textContent = data.legend;
   place();
 }
 

@@ -10,6 +10,8 @@ Foxglove-typed channels (protobuf, from ``foxglove-sdk``):
 - :data:`FOA_TOPIC` ``foxglove.ImageAnnotations``: the scanpath (the decision's FOAs in order) over that image.
 - :data:`TF_TOPIC` ``foxglove.FrameTransform``: the robot's pose, ``world`` -> ``epuck``.
 - :data:`ARENA_TOPIC` ``foxglove.SceneUpdate``: the arena's walls and boxes, and the robot body.
+- :data:`TREE_PICTURE_TOPIC` ``foxglove.CompressedImage``: the kept tree's ``tree.png`` (PNG),
+  once at a run's end: what the tree looks at, where the JSON snapshots give only numbers.
 
 JSON channels, each with a JSON schema of ``"type": "object"`` (the SDK rejects
 any other top-level type): :data:`STEP_TOPIC`, :data:`EPISODE_TOPIC`,
@@ -26,11 +28,13 @@ IR_TOPIC = "/epuck/ir"
 STEP_TOPIC = "/agent/step"
 EPISODE_TOPIC = "/agent/episode"
 TREE_TOPIC = "/learner/tree"
+TREE_PICTURE_TOPIC = "/learner/tree_picture"
 PHASE_TOPIC = "/metrics/phase"
 
 WORLD_FRAME = "world"
 ROBOT_FRAME = "epuck"
 CAMERA_FRAME = "camera"
+TREE_FRAME = "tree"
 
 #: Encodings of ``/camera/image`` (``"none"``: the recorded decisions without their images).
 IMAGE_FORMATS = ("jpeg", "png", "none")

@@ -96,6 +96,8 @@ from recording.channels import (
     ROBOT_FRAME,
     STEP_TOPIC,
     TF_TOPIC,
+    TREE_FRAME,
+    TREE_PICTURE_TOPIC,
     TREE_TOPIC,
     WORLD_FRAME,
 )
@@ -276,6 +278,7 @@ class McapRecorder(Callback):
             self._foa = ImageAnnotationsChannel(FOA_TOPIC, context=context)
             self._tf = FrameTransformChannel(TF_TOPIC, context=context)
             self._scene = SceneUpdateChannel(ARENA_TOPIC, context=context)
+            self._tree_picture = CompressedImageChannel(TREE_PICTURE_TOPIC, context=context)
             self._json = {
                 topic: foxglove.Channel(topic, schema=schema, context=context)
                 for topic, schema in JSON_SCHEMAS.items()
@@ -470,6 +473,19 @@ class McapRecorder(Callback):
                 f"tree must be the dict of SaccadeTree.to_dict(), got {type(tree).__name__}"
             )
         self._log_json(TREE_TOPIC, to_jsonable(tree), int(time_ns))
+
+    def on_tree_picture(self, time_ns: int, png: bytes) -> None:
+        """Log a picture of the tree (``tree.png``'s bytes, experiments/plots.py) for Foxglove's
+        Image panel, which shows it where its Raw Message panel shows the JSON snapshot only as
+        numbers; not a learner event: a training command sends it once, for the kept tree."""
+        self._check_open()
+        if not bytes(png).startswith(b"\x89PNG\r\n\x1a\n"):
+            raise ValueError("the tree picture must be the bytes of a PNG file")
+        self._tree_picture.log(
+            CompressedImage(timestamp=_timestamp(int(time_ns)), frame_id=TREE_FRAME, data=bytes(png),
+                            format="png"),
+            log_time=int(time_ns),
+        )
 
     def on_phase_end(self, event: PhaseEvent) -> None:
         """Log the phase's measures (docs/algorithm.md, 'Measures') with the run's memory and

@@ -43,6 +43,7 @@ from recording.channels import (
     PIXEL_CENTRE_OFFSET,
     STEP_TOPIC,
     TF_TOPIC,
+    TREE_PICTURE_TOPIC,
     TREE_TOPIC,
 )
 
@@ -308,6 +309,18 @@ def test_numpy_values_in_a_tree_are_logged_as_plain_json(tmp_path):
     assert logged == (7, {"q": [0.5, None], "leaves": [1, 2], "depth": 1.5})
 
 
+def test_a_tree_picture_is_logged_as_a_png_for_the_image_panel(tmp_path):
+    ok, png = cv2.imencode(".png", np.full((30, 40, 3), 200, np.uint8))
+    with McapRecorder(tmp_path / "tree.mcap") as recorder:
+        recorder.on_tree_picture(9, png.tobytes())
+        with pytest.raises(ValueError, match="PNG"):
+            recorder.on_tree_picture(9, b"not a picture")
+    (logged,) = read_run(tmp_path / "tree.mcap")[TREE_PICTURE_TOPIC]
+    assert logged.log_time == 9 and logged.message.format == "png"
+    assert logged.message.data == png.tobytes()
+    assert cv2.imdecode(np.frombuffer(logged.message.data, np.uint8), cv2.IMREAD_COLOR).shape == (30, 40, 3)
+
+
 def test_tf_follows_the_pose_in_info(recorded):
     _, run, log, _ = recorded
     transforms = log[TF_TOPIC]
@@ -516,6 +529,8 @@ def test_the_layout_shows_recorded_topics_and_fields():
     image = next(config for key, config in panels.items() if key.startswith("Image!"))
     assert image["imageMode"]["imageTopic"] == IMAGE_TOPIC
     assert image["imageMode"]["annotations"][FOA_TOPIC]["visible"]
+    images = [config["imageMode"]["imageTopic"] for key, config in panels.items() if key.startswith("Image!")]
+    assert TREE_PICTURE_TOPIC in images
     three_d = next(config for key, config in panels.items() if key.startswith("3D!"))
     assert three_d["followTf"] == "epuck" and three_d["topics"][ARENA_TOPIC]["visible"]
     plotted = [
