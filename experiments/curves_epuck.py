@@ -133,7 +133,7 @@ def markdown(rows: list[dict]) -> str:
 def draw(learners: dict, path: Path) -> None:
     figure, panels = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     colours = {"saccade tree": "tab:green", "PPO": "tab:blue"}
-    for panel, axis in zip(panels, AXES):
+    for panel, axis in zip(panels, AXES, strict=True):
         for name, curves in learners.items():
             colour = colours.get(name)
             for curve in curves:

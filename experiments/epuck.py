@@ -22,7 +22,7 @@ from sim.epuck import TURN_LEFT, TURN_RIGHT
 
 #: The e-puck's settings where they differ from the gridworld's (docs/epuck.md, 'Training',
 #: explains them): on colour words, values from an extra-trees teacher and one multiway tree
-#: extracted to act (ladder row CA); ``tree_fitting="fitted-q"`` is row BM's. The incremental tree's own
+#: extracted to act (docs/log/epuck.md, row CA); ``tree_fitting="fitted-q"`` is row BM's. The incremental tree's own
 #: settings (q, the split test, settling) stay those its rows were measured with, for runs
 #: with ``tree_fitting="incremental"``.
 EPUCK_AGENT_DEFAULTS = {
@@ -71,7 +71,7 @@ class EpuckTask:
     """Seed of the first held-out start pose (training never uses these seeds)."""
     phase_eval_starts: int = 100
     """Start poses of the greedy evaluation after every policy phase (0: none), by which
-    ``keep_best`` chooses the kept model (100: docs/epuck.md, ladder row BM; 20 before it)."""
+    ``keep_best`` chooses the kept model (100: docs/log/epuck.md, row BM; 20 before it)."""
     phase_eval_seed: int = 2000
     """Seed of the first of those starts (neither training nor the final evaluation uses them)."""
     keep_best: bool = False
@@ -104,8 +104,11 @@ class EpuckTask:
                 f"starts ({held_out[0]}..{held_out[-1]}); move phase_eval_seed or eval_seed"
             )
 
-    def make_env(self):
-        """The servoing env with this task's turn, forward step, cost of time, step limit and walls.
+    def make_env(self, **room):
+        """The servoing env with this task's turn, forward step, cost of time, step limit and walls,
+        in the training room or, with ``room``, in a room changed by those ``EpuckServoEnv``
+        keyword arguments (``sim.arena.ArenaVariation``'s fields, e.g. a named variation's
+        ``options``; docs/variations.md).
 
         ``gymnasium.make`` of the registered ``SaccadeTree/EpuckServo-v0`` (sim/registration.py,
         whose settings are the default task's), with every setting of this task passed.
@@ -121,6 +124,7 @@ class EpuckTask:
             forward_distance=self.forward_distance,
             step_reward=self.step_reward,
             walls=self.walls,
+            **room,
         )
 
 
