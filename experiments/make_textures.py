@@ -22,6 +22,11 @@ colour channel, so that no two places on the walls look alike. A tile whose mean
 colour is a colour of the goal (a yellow or amber) or the obstacle (a blue), within
 ``MOSAIC_HUE_MARGIN`` of their hues and more saturated than ``MOSAIC_GREY_CHROMA``, is
 drawn again, so the goal and the obstacle still read as themselves.
+
+The named arena variations (sim/registration.py ``VARIATIONS``, docs/variations.md) show
+images no training room shows, under ``assets/textures/variations/``: blurred coloured
+noise (uniform random colours on a coarse grid, bicubically enlarged; fixed seed), one
+for a wall at the walls' 512x256 and a finer one for the floor at 256x256.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from sim.arena import (
     GOAL_RGBA,
     OBSTACLE_RGBA,
     TEXTURE_DIR,
+    VARIATION_TEXTURE_SUBDIR,
     WALL_SIDES,
     wall_texture,
 )
@@ -246,6 +252,41 @@ def make_mosaics(seed: int = MOSAIC_SEED) -> dict[str, np.ndarray]:
     return textures
 
 
+@dataclass(frozen=True)
+class NoiseTexture:
+    """One image of the named variations: blurred coloured noise."""
+
+    file_name: str
+    """PNG file name under ``assets/textures/variations/``."""
+    size: tuple[int, int]
+    """Stored (width, height) in pixels."""
+    cells: int
+    """Random colours across the width (the blobs' scale: 512 / cells pixels)."""
+
+
+NOISE_TEXTURES = (
+    NoiseTexture("noise_wall.png", (512, 256), 16),
+    NoiseTexture("noise_floor.png", (256, 256), 24),
+)
+NOISE_SEED = 34
+"""Seed of the variations' noise (issue 34)."""
+
+
+def make_noise_textures(seed: int = NOISE_SEED) -> dict[str, np.ndarray]:
+    """The variations' images: ``variations/<file_name>`` -> RGB ``uint8`` array, each a grid
+    of uniform random colours enlarged bicubically (smooth blobs of every hue)."""
+    rng = np.random.default_rng(seed)
+    textures = {}
+    for noise in NOISE_TEXTURES:
+        width, height = noise.size
+        grid = rng.uniform(0, 255, (max(1, noise.cells * height // width), noise.cells, 3))
+        smooth = resize(grid, (height, width), order=3, preserve_range=True)
+        textures[f"{VARIATION_TEXTURE_SUBDIR}/{noise.file_name}"] = np.clip(
+            np.rint(smooth), 0, 255
+        ).astype(np.uint8)
+    return textures
+
+
 def make_texture(source: TextureSource) -> np.ndarray:
     """Return the texture of ``source`` as an RGB ``uint8`` array of shape (h, w, 3)."""
     if not 0.0 <= source.top <= 1.0:
@@ -302,6 +343,14 @@ def attribution_text() -> str:
     ]
     for source in MOSAIC_PHOTOS:
         lines.append(f"| `{source.photo}` | {source.credit} |")
+    files = ", ".join(f"`{VARIATION_TEXTURE_SUBDIR}/{noise.file_name}`" for noise in NOISE_TEXTURES)
+    lines += [
+        "",
+        "## The named variations' images (docs/variations.md)",
+        "",
+        f"Files {files}: blurred coloured noise made by the script (numpy seed {NOISE_SEED}),",
+        "no photo; no rights reserved.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -312,6 +361,7 @@ def main(argv: list[str] | None = None) -> int:
     arguments = parser.parse_args(argv)
     outputs = {source.file_name: png_bytes(make_texture(source)) for source in TEXTURES}
     outputs.update({name: png_bytes(image) for name, image in make_mosaics().items()})
+    outputs.update({name: png_bytes(image) for name, image in make_noise_textures().items()})
     outputs["ATTRIBUTION.md"] = attribution_text().encode()
     for name, data in outputs.items():
         (arguments.out / name).parent.mkdir(parents=True, exist_ok=True)

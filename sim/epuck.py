@@ -16,8 +16,10 @@ from sim.arena import (
     ROBOT_BODY_RADIUS,
     ROBOT_CAMERA,
     ROBOT_PREFIX,
+    ArenaVariation,
     arena_objects,
     check_walls,
+    footprint_gap,
     load_arena_model,
 )
 from sim.rendering import import_mujoco, new_renderer
@@ -74,13 +76,6 @@ def _yaw_of(quaternion: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _box_gap(x: float, y: float, centre: tuple[float, ...], size: tuple[float, ...]) -> float:
-    """Horizontal distance from (x, y) to an axis-aligned box footprint (0 inside)."""
-    dx = max(abs(x - centre[0]) - size[0] / 2, 0.0)
-    dy = max(abs(y - centre[1]) - size[1] / 2, 0.0)
-    return math.hypot(dx, dy)
-
-
 class EpuckServoEnv(gymnasium.Env):
     """Drive a simulated e-puck to the goal box, seeing the arena through its camera.
 
@@ -89,8 +84,9 @@ class EpuckServoEnv(gymnasium.Env):
     walls of 12 x 4 distinct natural-image tiles), with a tall blue obstacle
     (0.1 m x 0.1 m x 0.12 m) in the middle and a low goal box (0.2 m x 0.2 m x
     0.045 m, yellow/amber checkerboard, with checkered posters on the two walls
-    behind it) flush in the +x/+y corner. The robot is ``assets/epuck.xml`` (Webots
-    E-puck PROTO dimensions) on two velocity-servoed wheels.
+    behind it) flush in the +x/+y corner: the training room, which the arguments
+    ``wall_images`` ... ``obstacle_position`` change. The robot is ``assets/epuck.xml``
+    (Webots E-puck PROTO dimensions) on two velocity-servoed wheels.
 
     Action Space
         ``Discrete(3)`` (``ACTION_NAMES``); each action is one macro-step of the wheel
@@ -173,6 +169,18 @@ class EpuckServoEnv(gymnasium.Env):
         walls : str
             What the walls show, of ``sim.arena.WALL_STYLES``: ``"photos"`` (default, one
             photo per wall) or ``"mosaic"`` (12 x 4 distinct tiles per wall).
+        wall_images, floor_image, light_brightness, light_colour, distractor, goal_corner, obstacle_position
+            A room changed from the training room's (``sim.arena.ArenaVariation``, which
+            checks them; docs/variations.md): ``wall_images={"north": path, ...}`` and
+            ``floor_image=path`` show any image file there (stretched over the face);
+            ``light_brightness`` (default 1) scales and ``light_colour`` (an RGB tint,
+            default white) tints the light; ``distractor`` (a ``sim.arena.Distractor`` or
+            ``{"rgb", "size", "position"}``) adds a box only the camera sees;
+            ``goal_corner`` (default ``"north-east"``) moves the goal and its posters;
+            ``obstacle_position`` (default (0, 0)) moves the obstacle. Starts and the
+            ``pose`` option keep clear of the obstacle and the goal wherever they are;
+            the IR rule needs no change (the goal is the low box wherever it stands).
+            The named rooms of ``sim.registration.VARIATIONS`` are registered ids.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -186,6 +194,13 @@ class EpuckServoEnv(gymnasium.Env):
         contact_sensors: tuple[str, ...] = CONTACT_SENSORS,
         step_reward: float = 0.0,
         walls: str = "photos",
+        wall_images: dict | None = None,
+        floor_image=None,
+        light_brightness: float = 1.0,
+        light_colour: tuple[float, float, float] = (1.0, 1.0, 1.0),
+        distractor=None,
+        goal_corner: str = "north-east",
+        obstacle_position: tuple[float, float] = (0.0, 0.0),
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -203,12 +218,21 @@ class EpuckServoEnv(gymnasium.Env):
         if not -1.0 <= step_reward <= 0.0:
             raise ValueError(f"step_reward must lie in [-1, 0], got {step_reward!r}")
         self.walls = check_walls(walls)
+        self.variation = ArenaVariation(
+            wall_images=wall_images or {},
+            floor_image=floor_image,
+            light_brightness=light_brightness,
+            light_colour=light_colour,
+            distractor=distractor,
+            goal_corner=goal_corner,
+            obstacle_position=obstacle_position,
+        )
         self.render_mode = render_mode
         self.step_reward = float(step_reward)
         self.turn_angle = float(turn_angle)
         self.forward_distance = float(forward_distance)
 
-        self.model = load_arena_model(self.walls)
+        self.model = load_arena_model(self.walls, self.variation)
         self.data = mujoco.MjData(self.model)
         timestep = self.model.opt.timestep
         # Largest wheel speed <= MAX_WHEEL_SPEED that covers the move in whole steps.
@@ -238,14 +262,13 @@ class EpuckServoEnv(gymnasium.Env):
         self._is_robot_geom = self.model.body_rootid[self.model.geom_bodyid] == robot_root
         self._geom_names = [self.model.geom(index).name for index in range(self.model.ngeom)]
         self._chassis_geom = self.model.geom(f"{ROBOT_PREFIX}/chassis_collision").id
+        objects = arena_objects(self.walls, self.variation)
         self._boxes = [
-            (item.position, item.size)
-            for item in arena_objects(self.walls)
-            if item.name in ("obstacle", "goal")
+            (item.position, item.size) for item in objects if item.name in ("obstacle", "goal")
         ]
         self._tall_geoms = {
             item.name: self.model.geom(item.name).id
-            for item in arena_objects(self.walls)
+            for item in objects
             if item.name.startswith("wall_") or item.name == "obstacle"
         }
 
@@ -340,7 +363,7 @@ class EpuckServoEnv(gymnasium.Env):
     def _clearance(self, x: float, y: float) -> float:
         """Gap (m) between the body at (x, y) and the nearest wall, obstacle or goal."""
         to_walls = ARENA_SIZE / 2 - max(abs(x), abs(y))
-        to_boxes = min(_box_gap(x, y, centre, size) for centre, size in self._boxes)
+        to_boxes = min(footprint_gap(x, y, centre, size) for centre, size in self._boxes)
         return min(to_walls, to_boxes) - ROBOT_BODY_RADIUS
 
     def _sample_start(self) -> tuple[float, float, float]:
