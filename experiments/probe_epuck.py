@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from sklearn.preprocessing import OneHotEncoder
@@ -39,7 +38,7 @@ from experiments.audit_epuck import add_oracle_arguments, check_oracle_arguments
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
 from experiments.epuck_baselines import fixed_foa_words
 from learner.config import AgentConfig
-from learner.fitted import Experience, fit, grid_points, grid_tests, leaves_of
+from learner.fitted import Experience, LabelGrower, fit, grid_points, grid_tests, leaves_of
 
 MEMORIES = ("none", "action", "percept", "both")
 SPLITS = ("binary", "multiway")
@@ -106,75 +105,32 @@ def gather(env, oracle, state_of, features: Features, episodes: int, share: floa
     return np.asarray(rows, dtype=np.int64), np.asarray(labels, dtype=np.int64), experience
 
 
-def gini(labels: np.ndarray, n_classes: int) -> float:
-    shares = np.bincount(labels, minlength=n_classes) / max(1, labels.size)
-    return float(1.0 - shares @ shares)
-
-
-@dataclass
-class _Node:
-    items: np.ndarray
-    column: int | None = None
-    children: dict | None = None
-    default: int | None = None  # the child of a value never seen at fit time: the commonest
-    label: int | None = None
-
-
 class MultiwayTree:
     """A classification tree whose splits give every value of one column its own child (the
-    Saccade-Tree's split), grown best first by the Gini decrease to ``max_leaves`` leaves."""
+    Saccade-Tree's split), grown best first by the Gini decrease to ``max_leaves`` leaves:
+    the student's grower (:class:`learner.fitted.LabelGrower`), each decision weighted alike,
+    a leaf labelled by its commonest label (the first on ties)."""
 
     def __init__(self, max_leaves: int, n_classes: int):
         self.max_leaves, self.n_classes = max_leaves, n_classes
 
-    def _best(self, node: _Node, rows, labels) -> tuple[float, int | None]:
-        mine = labels[node.items]
-        before = mine.size * gini(mine, self.n_classes)
-        best = (0.0, None)
-        for column in range(rows.shape[1]):
-            values = rows[node.items, column]
-            observed = np.unique(values)
-            if observed.size < 2:
-                continue
-            after = sum(
-                (values == v).sum() * gini(mine[values == v], self.n_classes) for v in observed
-            )
-            if before - after > best[0] + 1e-12:
-                best = (before - after, column)
-        return best
-
     def fit(self, rows: np.ndarray, labels: np.ndarray) -> MultiwayTree:
-        self.nodes = [_Node(np.arange(len(rows)))]
-        gains = {0: self._best(self.nodes[0], rows, labels)}
-        leaves = [0]
-        while len(leaves) < self.max_leaves:
-            splittable = [(gains[n][0], -n) for n in leaves if gains[n][1] is not None]
-            if not splittable:
-                break
-            _, negative = max(splittable)
-            node = self.nodes[-negative]
-            node.column = gains[-negative][1]
-            values = rows[node.items, node.column]
-            observed, counts = np.unique(values, return_counts=True)
-            node.default, node.children = int(observed[np.argmax(counts)]), {}
-            leaves.remove(-negative)
-            for value in observed:
-                child = _Node(node.items[values == value])
-                node.children[int(value)] = len(self.nodes)
-                gains[len(self.nodes)] = self._best(child, rows, labels)
-                leaves.append(len(self.nodes))
-                self.nodes.append(child)
-        for node in self.nodes:
-            if node.column is None:
-                node.label = int(np.bincount(labels[node.items], minlength=self.n_classes).argmax())
-        self.n_leaves = len(leaves)
+        grower = LabelGrower(rows, labels, self.n_classes, self.max_leaves, min_items=1)
+        self.nodes = grower.grow(np.ones(len(labels)))
+        self.labels = {index: int(np.bincount(labels[node.items], minlength=self.n_classes).argmax())
+                       for index, node in enumerate(self.nodes) if node.children is None}
+        self.n_leaves = len(self.labels)
         return self
 
     def predict_one(self, row) -> int:
-        node = self.nodes[0]
-        while node.column is not None:
-            node = self.nodes[node.children.get(int(row[node.column]), node.children[node.default])]
-        return node.label
+        """The label of ``row``'s leaf; a value the fit never saw at a node goes to its child
+        of the commonest value (as at a saccade tree's traversal)."""
+        index = 0
+        while self.nodes[index].children is not None:
+            node = self.nodes[index]
+            commonest = max(node.counts, key=node.counts.get)  # the first on ties, in value order
+            index = node.children.get(int(row[node.column]), node.children[commonest])
+        return self.labels[index]
 
 
 class BinaryTree:

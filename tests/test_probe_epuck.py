@@ -23,7 +23,8 @@ def test_a_multiway_split_gives_every_value_its_child_and_unseen_values_the_comm
     assert multi.nodes[0].column == 1 and sorted(multi.nodes[0].children) == [0, 1, 2, 3]
     assert multi.n_leaves == 4  # pure after one split: nothing more gains
     assert [multi.predict_one([0, w]) for w in range(4)] == [0, 0, 1, 0]
-    assert multi.predict_one([0, 9]) == multi.predict_one([0, multi.nodes[0].default])
+    root = multi.nodes[0]  # the learner's grower's node: its children's sizes by value
+    assert multi.predict_one([0, 9]) == multi.predict_one([0, max(root.counts, key=root.counts.get)])
     binary = BinaryTree(max_leaves=10, seed=0).fit(rows, labels)
     assert binary.n_leaves == 2  # "column 1 reads 2" or not
     assert [binary.predict_one([0, w]) for w in range(4)] == [0, 0, 1, 0]
