@@ -78,6 +78,8 @@ def skipped(section: str, measure: str, error: Exception) -> dict:
     return row(section, measure, float("nan"), "", f"skipped: {type(error).__name__}: {error}")
 
 
-def check(name: str, value: float, target: str, passed: bool) -> dict:
-    """One PASS/FAIL target (the targets are listed in docs/performance.md, 'Results')."""
-    return {"check": name, "value": value, "target": target, "passed": bool(passed)}
+def check(name: str, value: float, target: str, passed: bool, waits_for: str = "") -> dict:
+    """One PASS/FAIL target (the targets are listed in docs/performance.md, 'Results');
+    ``waits_for``: the change of the learner a check known to fail on an idle machine waits
+    for, printed beside a FAIL."""
+    return {"check": name, "value": value, "target": target, "passed": bool(passed), "waits_for": waits_for}

@@ -66,6 +66,13 @@ TARGET_EPUCK_TWO_WORKER_SPEEDUP = 1.5
 TARGET_EPUCK_LEARNER_SHARE = 0.25
 #: Iterations of the main job that the two-worker check runs.
 COMMAND_ITERATIONS = 3
+WAITS_FOR_CHEAPER_GRID = (
+    "a cheaper teacher state: the 48 grid words a learning decision reads cost about 0.29 of an "
+    "env step alone, most of it one L*a*b* conversion of the image (docs/performance.md, "
+    "'The learner against its simulator')")
+WAITS_FOR_FITS_BESIDE_ROLLOUTS = (
+    "the learning process's own work beside the workers' episodes: its fits and the policy "
+    "phases' lockstep leave the workers waiting (not yet isolated; docs/performance.md, 'Workers')")
 
 
 class EnvClock(gymnasium.Wrapper):
@@ -357,7 +364,8 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
                         "", f"fits {fits:.2f} s, env step and reset {env_seconds:.2f} s"))
         checks.append(check("e-puck learn(), 1 worker: the learner beside its decisions (all but the fits) "
                             "/ the env's time", beside / env_seconds,
-                            f"<= {TARGET_EPUCK_LEARNER_SHARE}", beside / env_seconds <= TARGET_EPUCK_LEARNER_SHARE))
+                            f"<= {TARGET_EPUCK_LEARNER_SHARE}", beside / env_seconds <= TARGET_EPUCK_LEARNER_SHARE,
+                            waits_for=WAITS_FOR_CHEAPER_GRID))
         try:
             by_workers = command_by_workers(1 if quick else COMMAND_ITERATIONS, quick=quick)
         except (subprocess.CalledProcessError, OSError, KeyError, ValueError) as error:
@@ -372,7 +380,8 @@ def run(quick: bool = False, epuck_available: bool = True) -> dict:
         if not quick:
             speedup = by_workers["speedup"]
             checks.append(check("train_epuck.py training seconds, 1 worker / 2 workers (taking turns)", speedup,
-                                f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP))
+                                f">= {TARGET_EPUCK_TWO_WORKER_SPEEDUP}", speedup >= TARGET_EPUCK_TWO_WORKER_SPEEDUP,
+                                waits_for=WAITS_FOR_FITS_BESIDE_ROLLOUTS))
     return {"data": data, "rows": rows, "checks": checks}
 
 

@@ -109,6 +109,8 @@ def print_table(results: dict) -> None:
     for item in results["checks"]:
         verdict = "PASS" if item["passed"] else "FAIL"
         print(f"  {verdict}  {item['check']}: {format_value(item['value'])} (target {item['target']})")
+        if not item["passed"] and item.get("waits_for"):
+            print(f"        waits for {item['waits_for']}")
 
 
 def run(sections=SECTIONS, quick: bool = False, model=None) -> dict:
