@@ -67,9 +67,9 @@ TARGET_EPUCK_LEARNER_SHARE = 0.25
 #: Iterations of the main job that the two-worker check runs.
 COMMAND_ITERATIONS = 3
 WAITS_FOR_CHEAPER_GRID = (
-    "a cheaper teacher state: the 48 grid words a learning decision reads cost about 0.29 of an "
-    "env step alone, most of it one L*a*b* conversion of the image (docs/performance.md, "
-    "'The learner against its simulator')")
+    "a cheaper teacher state: the 48 grid words a learning decision reads (the row 'e-puck grid "
+    "in one batch / one env step' above), most of it one L*a*b* conversion of the image "
+    "(docs/performance.md, 'The learner against its simulator')")
 WAITS_FOR_FITS_BESIDE_ROLLOUTS = (
     "the learning process's own work beside the workers' episodes: its fits and the policy "
     "phases' lockstep leave the workers waiting (not yet isolated; docs/performance.md, 'Workers')")

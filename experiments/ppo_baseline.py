@@ -161,14 +161,15 @@ def camera_env(task: EpuckTask, settings: PpoSettings):
 
 def checkpoints(folder: Path, every: int):
     """An SB3 callback saving the model to ``folder/steps_N.zip`` at the first rollout start
-    after every ``every`` steps, and the training seconds then (``times``: steps -> seconds
-    since the callback's training started, the saving's own time left out)."""
+    after every ``every`` steps (``files``: steps -> file), and the training seconds then
+    (``times``: steps -> seconds since training started, the saving's own time left out)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Checkpoints(BaseCallback):
         def __init__(self):
             super().__init__()
             self.times: dict[int, float] = {}
+            self.files: dict[int, Path] = {}
             self.next_mark, self.saving, self.started = every, 0.0, None
 
         def _on_training_start(self) -> None:
@@ -186,7 +187,8 @@ def checkpoints(folder: Path, every: int):
             """The model now, and the training seconds it took."""
             began = time.perf_counter()
             self.times[self.num_timesteps] = began - self.started - self.saving
-            self.model.save(folder / f"steps_{self.num_timesteps}.zip")
+            self.files[self.num_timesteps] = folder / f"steps_{self.num_timesteps}.zip"
+            self.model.save(self.files[self.num_timesteps])
             self.saving += time.perf_counter() - began
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -256,8 +258,7 @@ def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1, fol
     curve = None
     if saver is not None:
         model.save(Path(folder) / "model.zip")
-        saved = {steps: Path(folder) / "checkpoints" / f"steps_{steps}.zip" for steps in saver.times}
-        curve = validation_curve(task, settings, saved, saver.times)
+        curve = validation_curve(task, settings, saver.files, saver.times)
         (Path(folder) / "curve.json").write_text(json.dumps(curve, indent=1))
     result = {
         **evaluation,
