@@ -18,6 +18,13 @@ Neither learner's validation rollouts are counted as steps: with the defaults th
 nothing (no kept best model), for the tree as for PPO. Writes the figure (``--out``) and,
 beside it, the curves and the table as JSON; prints the table in Markdown.
 
+Relearning in a changed room (docs/variations.md, 'Relearning'): a tree run that learned on
+from a model (``train_epuck.py --from``) counts its own steps and seconds from 0, its first
+point the model's validation success in the room before relearning; a PPO run fine-tuned
+from a saved model (``--from``) starts likewise. Runs are grouped by what they are: "saccade
+tree" / "PPO" learning anew (in a changed room: "..., from scratch"), "saccade tree, learning
+on" and "PPO, fine-tuned".
+
     python scripts/curves_epuck.py --tree runs/tree_s0 runs/tree_s1 runs/tree_s2 \\
         --ppo runs/ppo_s0 runs/ppo_s1 runs/ppo_s2 --out docs/img/epuck_curves.png
 """
@@ -49,6 +56,21 @@ def read_json(path: Path):
         refuse(f"{path} cannot be read as JSON ({error})")
 
 
+def tree_kind(folder: Path) -> str:
+    """What a ``train_epuck.py`` run is, as the figure's groups name it."""
+    config = read_json(folder / "config.json")
+    if config.get("from"):
+        return "saccade tree, learning on"
+    return "saccade tree, from scratch" if config.get("room") else "saccade tree"
+
+
+def ppo_kind(folder: Path) -> str:
+    summary = read_json(folder / "summary.json") if (folder / "summary.json").exists() else {}
+    if summary.get("from"):
+        return "PPO, fine-tuned"
+    return "PPO, from scratch" if summary.get("room") else "PPO"
+
+
 def tree_curve(folder: Path) -> list[dict]:
     """``[{"steps", "seconds", "validation_success"}, ...]`` of a ``train_epuck.py`` run folder."""
     for name in ("model.json", "timeline.json", "config.json"):
@@ -56,8 +78,15 @@ def tree_curve(folder: Path) -> list[dict]:
             refuse(f"{folder} is not a finished train_epuck.py run with a timeline: it has no {name}")
     curve = read_json(folder / "model.json")["progress"]["curve"]
     seconds = {entry["phase"]: entry["seconds"] for entry in read_json(folder / "timeline.json")}
-    steps = int(read_json(folder / "config.json")["agent"]["codebook_images"])
+    config = read_json(folder / "config.json")
+    origin = config.get("from")
     points = []
+    if origin:  # learning on from a model: its own steps from 0, after the model's phases
+        steps, curve = 0, curve[int(origin["phases"]):]
+        if origin.get("validation_success") is not None:
+            points.append({"steps": 0, "seconds": 0.0, "validation_success": origin["validation_success"]})
+    else:
+        steps = int(config["agent"]["codebook_images"])
     for record in curve:
         steps += record["steps"]
         if record["kind"] == "policy" and record.get("greedy_success") is not None:
@@ -68,6 +97,15 @@ def tree_curve(folder: Path) -> list[dict]:
     if not points:
         refuse(f"{folder} has no validation success in its curve (run with --phase-eval-starts > 0)")
     return points
+
+
+def grouped(folders, kind, curve) -> dict:
+    """``{group name: [curve of each folder]}``, in the order the groups first appear."""
+    groups: dict[str, list] = {}
+    for folder in folders:
+        points = curve(folder)  # first: it names what a folder lacks
+        groups.setdefault(kind(folder), []).append(points)
+    return groups
 
 
 def ppo_curve(folder: Path) -> list[dict]:
@@ -130,9 +168,11 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def draw(learners: dict, path: Path) -> None:
+def draw(learners: dict, path: Path, title: str) -> None:
     figure, panels = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    colours = {"saccade tree": "tab:green", "PPO": "tab:blue"}
+    colours = {"saccade tree": "tab:green", "PPO": "tab:blue", "saccade tree, learning on": "tab:green",
+               "saccade tree, from scratch": "tab:olive", "PPO, fine-tuned": "tab:blue",
+               "PPO, from scratch": "tab:cyan"}
     for panel, axis in zip(panels, AXES, strict=True):
         for name, curves in learners.items():
             colour = colours.get(name)
@@ -151,7 +191,7 @@ def draw(learners: dict, path: Path) -> None:
         panel.grid(alpha=0.3)
     panels[0].set_ylabel("greedy success, 100 validation starts")
     panels[0].legend(fontsize=7, loc="lower right")
-    figure.suptitle("e-puck: the saccade tree's defaults against PPO on the camera image")
+    figure.suptitle(title)
     figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
@@ -165,6 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="epuck_baselines.py --method ppo --save run folders")
     parser.add_argument("--out", type=Path, default=Path("runs/epuck_curves.png"),
                         help="the figure (default: runs/epuck_curves.png); the JSON lands beside it")
+    parser.add_argument("--title", default="e-puck: the saccade tree's defaults against PPO on the camera image",
+                        help="the figure's title")
     return parser
 
 
@@ -172,11 +214,9 @@ def main(argv=None) -> dict:
     args = build_parser().parse_args(argv)
     if args.out.suffix.lower() not in (".png", ".svg", ".pdf"):
         refuse(f"--out {args.out} must end in .png, .svg or .pdf")
-    learners = {"saccade tree": [tree_curve(folder) for folder in args.tree]}
-    if args.ppo:
-        learners["PPO"] = [ppo_curve(folder) for folder in args.ppo]
+    learners = {**grouped(args.tree, tree_kind, tree_curve), **grouped(args.ppo, ppo_kind, ppo_curve)}
     rows = reaching_table(learners)
-    draw(learners, args.out)
+    draw(learners, args.out, args.title)
     result = {"runs": {"saccade tree": [str(f) for f in args.tree], "PPO": [str(f) for f in args.ppo]},
               "curves": learners, "reaching": rows}
     args.out.with_suffix(".json").write_text(json.dumps(result, indent=1))

@@ -30,6 +30,13 @@ checkpoints every ``--checkpoint-every`` steps, their curve on the validation st
 (``curve.json``) and ``summary.json`` (``experiments/ppo_baseline.py``)::
 
     python scripts/epuck_baselines.py --method ppo --seed 0 --save runs/ppo_s0   # a curve
+
+In a changed room (``--variant NAME`` or the room flags, docs/variations.md) every method
+learns and is evaluated there; ``--method ppo --from RUN/model.zip`` fine-tunes a saved
+PPO model there instead of training a new one (its curve starts with the saved model)::
+
+    python scripts/epuck_baselines.py --method ppo --seed 0 --from runs/ppo_s0/model.zip \
+        --variant GoalNorthWest --save runs/ppo_s0_nw
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ import gymnasium
 
 from experiments import ppo_baseline, runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, rates
+from experiments.rooms import add_room_arguments, describe_room, room_options, variations_table
 from learner import AgentConfig
 from learner.foa import EXTRACTORS, FoaExtractor, make_codebook
 from learner.tabular import TabularQAgent
@@ -143,8 +151,8 @@ def pose_context(task: EpuckTask, cell: float, headings: int) -> dict:
     return {"states": "pose", "cell": cell, "headings": headings, "task": dataclasses.asdict(task)}
 
 
-def run(kind: str, task: EpuckTask, args) -> dict:
-    env = task.make_env()
+def run(kind: str, task: EpuckTask, args, room: dict) -> dict:
+    env = task.make_env(**room)
     if kind == "pose":
         state_of = pose_cells(args.cell, args.headings)
         context = pose_context(task, args.cell, args.headings)
@@ -268,8 +276,15 @@ def main(argv=None) -> list[dict]:
         help="--method ppo --save: the validation starts each checkpoint is evaluated from, "
         f"the tree's after every policy phase (default: {EpuckTask.phase_eval_starts})",
     )
+    parser.add_argument(
+        "--from", dest="from_model", type=Path, default=None, metavar="MODEL.zip",
+        help="--method ppo: fine-tune this saved model (a run folder's model.zip) instead of a new one",
+    )
     runkit.add_dataclass_arguments(parser, ppo_baseline.PpoSettings, title="ppo (--method ppo)")
+    add_room_arguments(parser)
+    parser.epilog = variations_table()
     args = parser.parse_args(argv)
+    room = room_options(args)
     kinds = [kind.strip() for kind in args.states.split(",") if kind.strip()]
     unknown = sorted(set(kinds) - set(STATES))
     if unknown or not kinds:
@@ -290,15 +305,23 @@ def main(argv=None) -> list[dict]:
         if settings.problems():
             runkit.refuse("; ".join(settings.problems()))
         ppo_baseline.require_sb3()
+    if args.from_model is not None:
+        if kinds != ["ppo"]:
+            runkit.refuse(f"--from fine-tunes a PPO model: give --method ppo alone, not {args.states!r}")
+        if not args.from_model.is_file():
+            runkit.refuse(f"--from {args.from_model}: no such file; give a PPO run folder's model.zip")
+    if room:
+        print(f"room: {describe_room(args.variant, room)}", flush=True)
     task = EpuckTask(eval_starts=args.starts, walls=args.walls, phase_eval_starts=args.validation_starts)
     results = []
     for kind in kinds:
         if kind == "ppo":
             results.append(ppo_baseline.run(task, settings, args.seed, folder=args.save,
-                                            checkpoint_every=args.checkpoint_every))
+                                            checkpoint_every=args.checkpoint_every, room=room,
+                                            start_from=args.from_model))
             print(ppo_baseline.describe(results[-1]), flush=True)
             continue
-        result = run(kind, task, args)
+        result = run(kind, task, args, room)
         results.append(result)
         print(
             f"{kind:>6}: greedy success {result['success_rate']:.0%}, collisions {result['collision_rate']:.0%} "

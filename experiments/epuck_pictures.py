@@ -1,7 +1,13 @@
 #!/usr/bin/env python
 """The pictures of docs/epuck.md: an overhead view and the robot camera at a few poses.
 
+With ``--variations``, also ``variations.png`` (docs/variations.md): a row per room, the
+training room first and then every named variation (sim/registration.py ``VARIATIONS``),
+each its overhead view and the camera at three poses: the room's home pose, facing the
+west wall and facing the north wall, past the obstacle.
+
     python scripts/epuck_pictures.py --out docs/img
+    python scripts/epuck_pictures.py --variations --out docs/img   # and the changed rooms
     python scripts/epuck_pictures.py --walls mosaic --out /tmp/mosaic   # the mosaic walls
 """
 
@@ -14,8 +20,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sim.arena import HOME_POSE, WALL_STYLES
+from sim.arena import HOME_POSE, WALL_STYLES, ArenaVariation
 from sim.epuck import EpuckServoEnv
+from sim.registration import VARIATIONS
 
 #: (x, y, yaw) of the camera views: home, facing the obstacle, facing the goal corner from afar,
 #: close to the goal, along a wall.
@@ -29,6 +36,39 @@ CAMERA_POSES = (
 )
 
 
+#: The camera poses of a variation's row beside the room's home pose: facing the west wall
+#: (the distractor's) from the east and the north wall (the goal's corners) from the south, past the obstacle.
+VARIATION_POSES = ((0.28, -0.12, math.pi), (0.15, -0.25, math.pi / 2))
+ROW_HEIGHT = 150
+"""Pixels of a row of variations.png (the views are 240 high; scaled down to keep it small)."""
+
+
+def room_row(name: str, options: dict, walls: str) -> np.ndarray:
+    """One room: its overhead view and three camera views, scaled to :data:`ROW_HEIGHT`, named."""
+    env = EpuckServoEnv(render_mode="rgb_array", walls=walls, **options)
+    home = ArenaVariation(**options).home_pose
+    env.reset(seed=0, options={"pose": home})
+    views = [env.render()]
+    for pose in (home, *VARIATION_POSES):
+        observation, _ = env.reset(seed=0, options={"pose": pose})
+        views.append(observation["image"])
+    env.close()
+    scaled = [cv2.resize(view, (round(view.shape[1] * ROW_HEIGHT / view.shape[0]), ROW_HEIGHT),
+                         interpolation=cv2.INTER_AREA) for view in views]
+    row = cv2.cvtColor(np.hstack(scaled), cv2.COLOR_RGB2BGR)
+    cv2.putText(row, name, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3)
+    cv2.putText(row, name, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1)
+    return row
+
+
+def variations_sheet(path: Path, walls: str = "photos") -> Path:
+    """``path``: the training room's row, then one per named variation."""
+    rows = [room_row("training room", {}, walls)]
+    rows += [room_row(f"{row.name} ({row.group})", dict(row.options), walls) for row in VARIATIONS]
+    cv2.imwrite(str(path), np.vstack(rows))
+    return path
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the PNGs (default: docs/img)")
@@ -38,6 +78,8 @@ def main(argv=None) -> None:
         default="photos",
         help="what the walls show (default: photos)",
     )
+    parser.add_argument("--variations", action="store_true",
+                        help="also variations.png: every named variation's room (docs/variations.md)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     env = EpuckServoEnv(render_mode="rgb_array", walls=args.walls)
@@ -51,6 +93,8 @@ def main(argv=None) -> None:
     cv2.imwrite(str(args.out / "epuck_camera_views.png"), sheet)
     env.close()
     print(f"wrote {args.out / 'epuck_overhead.png'} and {args.out / 'epuck_camera_views.png'}")
+    if args.variations:
+        print(f"wrote {variations_sheet(args.out / 'variations.png', args.walls)}")
 
 
 if __name__ == "__main__":

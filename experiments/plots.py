@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt
 from matplotlib.offsetbox import AnnotationBbox, OffsetImage
 
 from experiments.tree_page import write_tree_page
-from experiments.tree_view import TreeView, ink, percent
+from experiments.tree_view import NEW_COLOUR, TreeView, ink, percent
 
 DPI = 110
 MAX_PIXELS = 4000
@@ -59,12 +59,14 @@ def draw_tree_pictures(
     max_boxes: int = MAX_BOXES,
     max_depth: int | None = None,
     episodes=(),
+    before=None,
 ) -> tuple[Path, Path]:
     """A run's ``tree.png`` (:func:`draw_tree`) and ``tree.html``, the whole tree to explore
     (:mod:`experiments.tree_page`), opening first what the picture shows. ``episodes``
     (lists of camera images, e.g. :func:`camera_episodes`) give the test nodes they reach
-    their frames (:meth:`TreeView.of_agent`)."""
-    view = TreeView.of_agent(agent, episodes)
+    their frames; ``before``, the tree of the model the run learned on from, marks what
+    grew since (:meth:`TreeView.of_agent`)."""
+    view = TreeView.of_agent(agent, episodes, before)
     png = draw_tree(agent, Path(folder) / "tree.png", leaf_labels, max_boxes=max_boxes,
                     max_depth=max_depth, view=view)
     page = write_tree_page(view, Path(folder) / "tree.html", picture_opened(view, max_boxes, max_depth),
@@ -151,7 +153,8 @@ def tree_figure(
         if node_id in view.frames:
             below = _frame(axes, (x, y), view.frames[node_id].thumbnail(frame_pixels), colour)
         elif node_id in opened:
-            axes.scatter([x], [y], s=900, color=colour, alpha=0.3, zorder=2)
+            axes.scatter([x], [y], s=900, color=colour, alpha=0.3, zorder=2,
+                         edgecolors=NEW_COLOUR if node.new else "none", linewidths=2.5)
         if node_id in opened:
             text = node.label.replace("\n", " ") if below else node.label
             axes.annotate(text, (x, y), xytext=(0, -below), textcoords="offset points", ha="center",
@@ -162,7 +165,8 @@ def tree_figure(
                 f"{node.label}\n{node.n_leaves} leaves\n{node.visits} visits\n"
                 f"best {node.arrow} {percent(node.share)}",
                 (x, y), xytext=(0, -below), textcoords="offset points", ha="center", va="top",
-                fontsize=6, zorder=3, bbox={"boxstyle": "round", "fc": "0.92", "ec": "0.5"},
+                fontsize=6, zorder=3, bbox={"boxstyle": "round", "fc": "0.92",
+                                            "ec": NEW_COLOUR if node.new else "0.5"},
             )
     heading = title or f"{view.n_leaves} states, average depth {view.average_depth:.2f}"
     if n_folded:
@@ -191,7 +195,8 @@ def _leaf(axes, at, node, leaf_labels) -> None:
     """A leaf: its action's arrow in the orange disc, its id beside it, its share of the
     visits (and its ``leaf_labels`` text) below."""
     x, y = at
-    axes.scatter([x], [y], s=500, color="tab:orange", zorder=2)
+    axes.scatter([x], [y], s=500, color="tab:orange", zorder=2,
+                 edgecolors=NEW_COLOUR if node.new else "none", linewidths=2.5)
     large = len(node.arrow) == 1  # an arrow, else a name (``class 3``) that must fit the disc
     axes.text(x, y, node.arrow, ha="center", va="center", fontsize=12 if large else 6, zorder=3)
     axes.annotate(f"{node.id}", at, xytext=(9, 9), textcoords="offset points", fontsize=5,

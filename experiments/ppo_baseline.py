@@ -36,6 +36,12 @@ training time and choose nothing. The folder holds ``model.zip`` (the last model
 ``checkpoints/``, ``curve.json`` and ``summary.json``; ``scripts/curves_epuck.py`` draws
 the curves beside the tree's.
 
+Fine-tuning in a changed room (docs/variations.md, 'Relearning'): ``start_from`` a saved
+``model.zip`` continues its network, optimiser state and settings on the env of ``room``
+for another ``steps``, its learning rate decayed from the start again (rl-zoo's schedule
+over the fine-tuning, as a new training would); the curve then starts with the saved model
+itself at 0 steps.
+
 Needs the ``sb3`` extra (``pip install -e ".[sb3]"``): :func:`require_sb3` says so in
 one line otherwise. Hyperparameters are rl-zoo's PPO for Atari (docs/epuck.md,
 "PPO on the camera image").
@@ -56,6 +62,7 @@ import numpy as np
 
 from experiments.epuck import EpuckTask, evaluate, rates
 from experiments.runkit import refuse, write_summary_file
+from learner.jsonable import to_jsonable
 
 CAMERA_PIXELS = 320 * 240
 """The e-puck camera's pixels, all of which the downscaling reads every decision."""
@@ -155,8 +162,9 @@ class GreedyPpo:
         return int(self.model.predict(observation, deterministic=True)[0])
 
 
-def camera_env(task: EpuckTask, settings: PpoSettings):
-    return CameraFrames(task.make_env(), settings.width, settings.height, settings.frames)
+def camera_env(task: EpuckTask, settings: PpoSettings, room: dict | None = None):
+    """``task``'s env (in the room ``room`` changes, if given) as PPO sees it."""
+    return CameraFrames(task.make_env(**(room or {})), settings.width, settings.height, settings.frames)
 
 
 def checkpoints(folder: Path, every: int):
@@ -195,19 +203,28 @@ def checkpoints(folder: Path, every: int):
     return Checkpoints()
 
 
-def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0, callback=None):
+def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0, callback=None,
+          room: dict | None = None, start_from: Path | None = None):
     """PPO (``CnnPolicy``) trained for at least ``settings.steps`` environment steps (whole
     rollouts: rounded up to a multiple of ``n_envs * n_steps``); the env copies are seeded
     ``seed, seed + 1, ...`` and torch runs on one CPU thread. ``verbose=1``: SB3's table
     after every rollout (steps, steps/s, mean training return). ``callback``: an SB3
-    callback, e.g. :func:`checkpoints`."""
+    callback, e.g. :func:`checkpoints`. ``room``: the env's room (the training room if
+    None); ``start_from``: a saved model to fine-tune instead of a new network."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.utils import LinearSchedule
 
     torch.set_num_threads(1)
-    envs = make_vec_env(lambda: camera_env(task, settings), n_envs=settings.n_envs, seed=seed)
+    envs = make_vec_env(lambda: camera_env(task, settings, room), n_envs=settings.n_envs, seed=seed)
+    if start_from is not None:
+        model = PPO.load(start_from, env=envs, device="cpu", verbose=verbose)
+        model.set_random_seed(seed)
+        model.learn(total_timesteps=settings.steps, progress_bar=False, callback=callback,
+                    reset_num_timesteps=True)
+        envs.close()
+        return model
     model = PPO(
         "CnnPolicy",
         envs,
@@ -227,12 +244,14 @@ def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0, c
     return model
 
 
-def validation_curve(task: EpuckTask, settings: PpoSettings, saved, times: dict) -> list[dict]:
+def validation_curve(task: EpuckTask, settings: PpoSettings, saved, times: dict,
+                     room: dict | None = None) -> list[dict]:
     """Each saved checkpoint (``steps -> file``) evaluated greedily from ``task``'s validation
-    starts, in order of steps: ``[{"steps", "seconds", "validation_success"}, ...]``."""
+    starts (in ``room``, if given), in order of steps: ``[{"steps", "seconds",
+    "validation_success"}, ...]``."""
     from stable_baselines3 import PPO
 
-    env, curve = camera_env(task, settings), []
+    env, curve = camera_env(task, settings, room), []
     for steps in sorted(saved):
         model = PPO.load(saved[steps], device="cpu")
         found = rates(GreedyPpo(model), env, task.phase_eval_starts, task.phase_eval_seed)
@@ -242,23 +261,30 @@ def validation_curve(task: EpuckTask, settings: PpoSettings, saved, times: dict)
 
 
 def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1, folder: Path | None = None,
-        checkpoint_every: int = 8192) -> dict:
-    """Train, then evaluate greedily from ``task``'s held-out starts beside a random policy.
-    With ``folder``: checkpoints every ``checkpoint_every`` steps, their validation curve, the
-    last model as ``model.zip`` and the result as ``summary.json`` there."""
+        checkpoint_every: int = 8192, room: dict | None = None, start_from: Path | None = None) -> dict:
+    """Train (or fine-tune ``start_from``, in the room ``room``: :func:`train`), then evaluate
+    greedily from ``task``'s held-out starts beside a random policy, in that room (and,
+    for a changed room, in the training room too). With ``folder``: checkpoints every
+    ``checkpoint_every`` steps, their validation curve, the last model as ``model.zip`` and
+    the result as ``summary.json`` there."""
     saver = None if folder is None else checkpoints(Path(folder) / "checkpoints", checkpoint_every)
     started, cpu_started = time.perf_counter(), time.process_time()
-    model = train(task, settings, seed, verbose, saver)
+    model = train(task, settings, seed, verbose, saver, room, start_from)
     seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu_started
     if saver is not None:
         seconds -= saver.saving  # training time, as the checkpoints' times count it
         saver.save()  # the last model is the curve's last point
-    evaluation = evaluate(GreedyPpo(model), task.eval_starts, task.eval_seed, camera_env(task, settings))
+        if start_from is not None:  # where fine-tuning starts: the saved model in this room
+            saver.files[0], saver.times[0] = Path(start_from), 0.0
+    evaluation = evaluate(GreedyPpo(model), task.eval_starts, task.eval_seed, camera_env(task, settings, room))
+    training_room = None if not room else rates(
+        GreedyPpo(model), camera_env(task, settings), task.eval_starts, task.eval_seed
+    )
     returns = [episode["r"] for episode in model.ep_info_buffer]  # the last 100 training episodes
     curve = None
     if saver is not None:
         model.save(Path(folder) / "model.zip")
-        curve = validation_curve(task, settings, saver.files, saver.times)
+        curve = validation_curve(task, settings, saver.files, saver.times, room)
         (Path(folder) / "curve.json").write_text(json.dumps(curve, indent=1))
     result = {
         **evaluation,
@@ -276,6 +302,9 @@ def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1, fol
         "pixels_read_per_decision": CAMERA_PIXELS,
         "network_input_pixels": settings.width * settings.height,
         "validation_curve": curve,
+        "room": to_jsonable(room or {}),
+        "from": None if start_from is None else str(start_from),
+        "training_room_success_rate": None if training_room is None else training_room["success_rate"],
     }
     if folder is not None:
         write_summary_file(Path(folder) / "summary.json", result)
@@ -283,7 +312,8 @@ def run(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 1, fol
 
 
 def describe(result: dict) -> str:
-    """One line for the terminal."""
+    """One line for the terminal (and one more for a changed room: the training room's)."""
+    after = result.get("training_room_success_rate")
     return (
         f"   ppo: greedy success {result['success_rate']:.0%}, collisions "
         f"{result['collision_rate']:.0%} from {result['starts']} held-out starts (random "
@@ -291,4 +321,5 @@ def describe(result: dict) -> str:
         f"{result['training_seconds']:.0f} s ({result['steps_per_second']:.0f}/s, "
         f"{result['training_cpu_seconds']:.0f} CPU s); {result['network_input_pixels']} pixels seen "
         f"of the {result['pixels_read_per_decision']} read a decision"
+        + ("" if after is None else f"\n        in the training room after it: {after:.0%} of the same starts")
     )

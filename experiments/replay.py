@@ -7,13 +7,17 @@ decisions recorded in full and each topic's bytes per such decision (before the 
 compression; docs/reliability.md, 'What the log's bytes per decision are made of'). With ``--video`` it draws each recorded image with
 what ``/camera/foa`` holds (the FOA circles of radius ``r``, the scanpath, the
 word read at each FOA) and the step's action and reward, as Foxglove's Image
-panel shows them.
+panel shows them. With ``--map`` it draws, from the log alone, the arena as ``/arena``
+holds it seen from above and the robot's path (``/tf``) in every episode recorded in full,
+the first phase's beside the last's: a room changed for relearning (``train_epuck.py
+--from ... --variant ...``) shows there as Foxglove's 3D panel shows it.
 
 Examples
 --------
     python scripts/replay.py runs/gridworld/run.mcap
     python scripts/replay.py runs/gridworld/run.mcap --video replay.mp4 --fps 4
     python scripts/replay.py runs/epuck/log.mcap --sizes
+    python scripts/replay.py runs/epuck_nw/log.mcap --map paths.png
 """
 
 from __future__ import annotations
@@ -30,12 +34,15 @@ import numpy as np
 from experiments.runkit import refuse
 from recording import RunLog, read_run
 from recording.channels import (
+    ARENA_TOPIC,
     EPISODE_TOPIC,
     FOA_TOPIC,
     IMAGE_TOPIC,
     PHASE_TOPIC,
     PIXEL_CENTRE_OFFSET,
     STEP_TOPIC,
+    TF_TOPIC,
+    WORLD_FRAME,
 )
 
 
@@ -227,6 +234,91 @@ def render_video(run: RunLog, path: Path, fps: float, scale: int) -> tuple[Path,
     return written, len(images)
 
 
+def recorded_paths(run: RunLog) -> dict[tuple, list]:
+    """``{(phase, phase kind, episode): [(x, y, step message), ...]}``: the robot's pose at each
+    step recorded in full (``/tf`` and ``/agent/step`` share their log times)."""
+    steps = {logged.log_time: logged.message for logged in run.get(STEP_TOPIC, [])}
+    paths: dict[tuple, list] = {}
+    for logged in run.get(TF_TOPIC, []):
+        step = steps.get(logged.log_time)
+        if step is not None:
+            where = logged.message.translation
+            paths.setdefault((step["phase"], step["phase_kind"], step["episode"]), []).append(
+                (where.x, where.y, step)
+            )
+    return paths
+
+
+def _draw_scene(axes, scene) -> None:
+    """The world-frame entities of a ``/arena`` scene from above: a rectangle per cube at its
+    yaw, textured ones (white) in outline, the goal and any other box named."""
+    from matplotlib.patches import Rectangle
+
+    for entity in scene.entities:
+        if entity.frame_id != WORLD_FRAME or entity.id == "floor":
+            continue
+        for cube in entity.cubes:
+            pose, size, colour = cube.pose, cube.size, cube.color
+            yaw = math.degrees(2 * math.atan2(pose.orientation.z, pose.orientation.w))
+            textured = (colour.r, colour.g, colour.b) == (1, 1, 1)
+            axes.add_patch(Rectangle(
+                (pose.position.x - size.x / 2, pose.position.y - size.y / 2), size.x, size.y,
+                angle=yaw, rotation_point="center", facecolor="none" if textured else
+                (colour.r, colour.g, colour.b), edgecolor="0.3", hatch="//" if entity.id == "goal" else None,
+                lw=0.8, zorder=1,
+            ))
+            if not entity.id.startswith(("wall", "goal_poster")):
+                axes.text(pose.position.x, pose.position.y, entity.id, ha="center", va="center",
+                          fontsize=8, zorder=3, bbox={"fc": "white", "ec": "none", "alpha": 0.7, "pad": 1})
+
+
+def draw_map(run: RunLog, path: Path) -> Path:
+    """The arena as the log's first ``/arena`` scene holds it, from above, with the robot's
+    path in each episode recorded in full: the first phase's and the last's, a pose a
+    decision, the last one marked by how the episode ended (green dot: the goal reached;
+    red cross: a collision; grey square: cut by the step limit)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = run.messages(ARENA_TOPIC)
+    paths = recorded_paths(run)
+    if not scenes or not paths:
+        raise ValueError(
+            "the run has no arena scene or no recorded poses (/arena, /tf): --map needs an "
+            "e-puck run's log recorded with --log-every >= 1"
+        )
+    phases = sorted({key[0] for key in paths})
+    shown = [phases[0], phases[-1]] if len(phases) > 1 else phases
+    figure, panels = plt.subplots(1, len(shown), figsize=(5 * len(shown), 5.3), squeeze=False)
+    for axes, phase in zip(panels[0], shown, strict=True):
+        _draw_scene(axes, scenes[0])
+        episodes = [(key, points) for key, points in sorted(paths.items()) if key[0] == phase]
+        reached = 0
+        for _, points in episodes:
+            xs, ys = [p[0] for p in points], [p[1] for p in points]
+            last = points[-1][2]
+            goal = last["terminated"] and last["reward"] > 0
+            reached += goal
+            axes.plot(xs, ys, lw=0.8, alpha=0.6, color="tab:blue", zorder=2)
+            axes.plot(xs[:1], ys[:1], "o", ms=3, color="tab:blue", zorder=2)
+            end = ("o", "tab:green") if goal else ("x", "tab:red") if last["terminated"] else ("s", "0.5")
+            axes.plot(xs[-1:], ys[-1:], end[0], ms=5, color=end[1], zorder=3)
+        kind = episodes[0][0][1]
+        axes.set_title(f"phase {phase} ({kind}): {len(episodes)} recorded episodes, "
+                       f"{reached} reached the goal", fontsize=9)
+        axes.set_aspect("equal")
+        axes.set_xlim(-0.38, 0.38)
+        axes.set_ylim(-0.38, 0.38)
+        axes.set_xlabel("x (m, east)")
+    panels[0][0].set_ylabel("y (m, north)")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description="Summarise a recorded Saccade-Tree run (.mcap) and optionally render "
@@ -248,6 +340,12 @@ def main(argv: list[str] | None = None) -> int:
         help="print each topic's bytes per decision recorded in full, per phase",
     )
     parser.add_argument(
+        "--map",
+        type=Path,
+        metavar="OUT.png",
+        help="draw the arena from above with the robot's recorded paths, first and last phase",
+    )
+    parser.add_argument(
         "--fps", type=float, default=4.0, help="video frames per second (default: 4)"
     )
     parser.add_argument(
@@ -264,10 +362,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.scale < 1:
         refuse(f"--scale must be a whole number >= 1, got {args.scale}")
 
-    if args.video is not None:
-        folder = args.video.expanduser().parent
-        if not folder.is_dir() or not os.access(folder, os.W_OK):
-            refuse(f"--video {args.video}: {folder} is not a writable folder")
+    for flag, target in (("--video", args.video), ("--map", args.map)):
+        folder = None if target is None else target.expanduser().parent
+        if folder is not None and (not folder.is_dir() or not os.access(folder, os.W_OK)):
+            refuse(f"{flag} {target}: {folder} is not a writable folder")
     try:
         run = read_run(args.run)
     except ValueError as error:
@@ -278,6 +376,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.video is not None:
         written, n_frames = render_video(run, args.video, args.fps, args.scale)
         print(f"video: {written} ({n_frames} frames at {args.fps:g} fps)")
+    if args.map is not None:
+        try:
+            print(f"map: {draw_map(run, args.map)}")
+        except ValueError as error:
+            refuse(error)
     return 0
 
 

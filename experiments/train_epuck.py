@@ -16,9 +16,20 @@ top, folded), tree.html
 12 short greedy episodes), scanpaths.png, learning_curve.png and log.mcap;
 the summary prints and stores the log's size (docs/foxglove.md, 'How large a log gets').
 
+In a changed room (docs/variations.md): ``--variant NAME`` or the room flags learn there
+from scratch; with ``--from RUN/model.json`` too, learning goes on from that trained model
+(its codebook, tree, values and generator, and its run's kept experience,
+``experience.json``, which every run writes beside its model), as the paper's section III.D
+relearns: the run's steps, curve and timeline are its own, the validation starts are
+evaluated in the changed room before the first phase too (the curve's point at 0 steps),
+the summary gives the success in the training room after relearning beside the changed
+room's, and tree.png / tree.html outline in purple what grew since the model it started
+from and count the leaves kept and the subtrees pruned and grown.
+
     python scripts/train_epuck.py                          # defaults
     python scripts/train_epuck.py --out runs/e1 --resume   # continue an interrupted run
     python scripts/train_epuck.py --max-episodes 4 --max-iterations 2 --eval-starts 3   # CI-sized
+    python scripts/train_epuck.py --from runs/e1/model.json --variant GoalNorthWest --out runs/e1_nw
 """
 
 from __future__ import annotations
@@ -35,12 +46,14 @@ import numpy as np
 from experiments import runkit
 from experiments.epuck import EPUCK_AGENT_DEFAULTS, EpuckTask, evaluate, rates
 from experiments.plots import camera_episodes, draw_tree_pictures, plot_learning_curve
+from experiments.rooms import add_room_arguments, describe_room, room_options, variations_table
 from experiments.training import TrainingRun
 from learner import SaccadeTreeAgent
 from learner.jsonable import write_atomically
 from learner.pool import usable_cores
 from learner.teacher import TeacherPolicy
-from sim.arena import arena_description
+from learner.tree import tree_changes
+from sim.arena import ArenaVariation, arena_description
 from sim.epuck import ACTION_NAMES
 
 
@@ -117,15 +130,27 @@ def peak_memory() -> dict:
 def build_parser() -> argparse.ArgumentParser:
     # The main job uses every core this process may run on (docs/performance.md, 'Workers').
     defaults = {**EPUCK_AGENT_DEFAULTS, "workers": usable_cores()}
-    return runkit.training_parser(__doc__, EpuckTask, defaults, "e-puck")
+    parser = runkit.training_parser(__doc__ + "\n" + variations_table(), EpuckTask, defaults, "e-puck")
+    parser.add_argument(
+        "--from", dest="from_model", type=Path, default=None, metavar="MODEL",
+        help="learn on from this trained model (a run's model.json), in the room the room flags "
+        "give; only --max-iterations, --max-episodes, --workers and --teacher-jobs may change",
+    )
+    add_room_arguments(parser)
+    return parser
 
 
 def main(argv=None) -> dict:
-    training = TrainingRun(build_parser(), EpuckTask, "epuck", argv)
+    training = TrainingRun(build_parser(), EpuckTask, "epuck", argv, room_of=room_options)
     args, task, env, agent, run = training.args, training.task, training.env, training.agent, training.run
+    room, origin = training.room, training.origin
     if training.resumed:
         print(f"resuming {run.path}: {agent.tree_.n_leaves} states, {len(agent.curve_)} phases done")
-    recorder = training.make_recorder(arena=arena_description(), action_names=ACTION_NAMES)
+    if room:
+        print(f"room: {describe_room(args.variant, room)}")
+    recorder = training.make_recorder(
+        arena=arena_description(task.walls, ArenaVariation(**room)), action_names=ACTION_NAMES
+    )
     checkpoint = run.file("checkpoint.json")
     started = time.perf_counter()
 
@@ -144,8 +169,18 @@ def main(argv=None) -> dict:
             save_best(learning_agent, best_file, success)
         return success
 
+    before = None if origin is None else SaccadeTreeAgent.load(origin["model"]).tree_
+    if origin is not None and "validation_success" not in origin and task.phase_eval_starts:
+        # where relearning starts: the model's success in this room (the curve at 0 steps)
+        origin["validation_success"] = rates(
+            agent, env, task.phase_eval_starts, task.phase_eval_seed, training.worker_pool()
+        )["success_rate"]
+        training.write_config()
+        print(f"from {origin['model']}: {origin['validation_success']:.0%} of the validation starts "
+              f"in this room before relearning; {origin['experience_decisions']} decisions of kept experience")
     try:
         training.learn(not args.quiet, phase_success if task.phase_eval_starts else None)
+        training.save_experience()
         training_seconds = training.elapsed()
         training_empty_fraction = agent.perception_cost()["empty_fraction"]  # this process's reads
         final = agent
@@ -162,7 +197,8 @@ def main(argv=None) -> dict:
             final_file = "final_model.json"
             final.save(run.file(final_file))
         # the kept tree with frames of the images it meets, drawn into the log too (docs/foxglove.md)
-        tree_png, _ = draw_tree_pictures(agent, run.path, episodes=camera_episodes(agent, env))
+        tree_png, _ = draw_tree_pictures(agent, run.path, episodes=camera_episodes(agent, env),
+                                         before=before)
         if recorder is not None:
             recorder.on_tree_picture(final.clock_ns_, tree_png.read_bytes())
     finally:
@@ -176,9 +212,12 @@ def main(argv=None) -> dict:
         teacher_rates = None if teacher is None else rates(
             TeacherPolicy(final, teacher), env, task.eval_starts, task.eval_seed, training.pool
         )
+        training_room = None if not room else rates(  # what a relearning kept of the old room
+            agent, task.make_env(), task.eval_starts, task.eval_seed
+        )
     finally:
         training.close()
-    decisions = sum(r["steps"] for r in agent.curve_)
+    decisions = training.decisions(agent)
     summary = {
         **agent.summary(),
         "success_rate": evaluation["success_rate"],
@@ -195,7 +234,8 @@ def main(argv=None) -> dict:
         "validation_steps": validation_steps,
         # every env step the learning took: the codebook's random walk (a step an image),
         # the phases' decisions and, where they chose the kept model, the validation rollouts
-        "env_steps": (agent.config.codebook_images + decisions
+        # (a run learning on from a model reuses its codebook: no walk)
+        "env_steps": ((agent.config.codebook_images if origin is None else 0) + decisions
                       + (validation_steps if task.keep_best else 0)),
         "foas_per_decision": evaluation.get("foas_per_decision"),
         "image_foas_per_decision": evaluation.get("image_foas_per_decision"),
@@ -223,9 +263,14 @@ def main(argv=None) -> dict:
         "log_bytes": runkit.log_bytes(args, run),
         "log_bytes_per_decision": runkit.log_bytes(args, run) / max(decisions, 1),
         "seed": agent.config.seed,
+        "variant": args.variant,
+        "room": training.settings().get("room", {}),
+        "training_room_success_rate": None if training_room is None else training_room["success_rate"],
+        "from": origin,
+        "tree_changes": None if before is None else tree_changes(before, agent.tree_).to_dict(),
     }
     scanpath_picture(agent, env, run.file("scanpaths.png"))
-    plot_learning_curve(agent.curve_, run.file("learning_curve.png"))
+    plot_learning_curve(agent.curve_[training.first_phase:], run.file("learning_curve.png"))
     runkit.write_summary(args, run, summary)
     print(
         f"states={summary['n_states']} depth={summary['avg_depth']:.2f} phases={summary['phases']} "
@@ -239,6 +284,14 @@ def main(argv=None) -> dict:
           f"env steps {summary['env_steps']}"
           + ("" if teacher_rates is None else
              f"; the teacher's own greedy policy (reads the whole grid) {teacher_rates['success_rate']:.0%}"))
+    if training_room is not None:
+        print(f"in the training room after it: {training_room['success_rate']:.0%} "
+              f"{interval(training_room['success_interval_95'])} of the same starts")
+    if summary["tree_changes"] is not None:
+        changes = summary["tree_changes"]
+        print(f"against the model it learned on from: {changes['kept_leaves']} leaves kept, "
+              f"{changes['pruned_subtrees']} subtrees of {changes['pruned_leaves']} leaves pruned, "
+              f"{changes['regrown_subtrees']} of {changes['regrown_leaves']} grown (tree.html)")
     if summary["log_bytes"]:
         print(f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)")
     print(f"run folder: {run.path}")

@@ -12,6 +12,11 @@
    holds ``summary.json`` is left untouched, and a flag that contradicts the saved
    settings is refused, naming it. A run killed and resumed ends identical to one never
    interrupted (the agent's generator and iteration count are in the checkpoint).
+4. ``--from MODEL`` (where the command offers it) goes on learning from a trained model,
+   in the room the command's room flags describe (docs/variations.md, 'Relearning'): its
+   codebook, tree, values and generator, and the kept experience its run wrote beside it
+   (``experience.json``); only how long and on how many workers it learns may change.
+   The run's own steps, curve and timeline start at the model's last phase.
 
 docs/reliability.md lists every bad input and fault and what happens.
 """
@@ -19,6 +24,7 @@ docs/reliability.md lists every bad input and fault and what happens.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import time
@@ -28,10 +34,18 @@ from pathlib import Path
 from experiments import runkit
 from experiments.runkit import refuse
 from learner import AgentConfig
+from learner.fitted import Experience
 from learner.foa import valid_centre_ranges
 from learner.jsonable import to_jsonable
 from learner.methods import agent_class
 from learner.pool import WorkerPool
+
+CONTINUING_SETTINGS = frozenset({"max_iterations", "max_episodes", "workers", "teacher_jobs"})
+"""The agent's settings a run continuing a model (``--from``) may change: how long it learns
+and on how many processes; the others shape what the model reads and how it learns."""
+
+EXPERIENCE_FILE = "experience.json"
+"""A batch strategy's kept experience at the end of a run, beside its model (``--from`` reads it)."""
 
 RUN_FLAGS = frozenset({
     "out", "summary", "log", "log_every", "log_image_format", "log_jpeg_quality", "no_log", "quiet",
@@ -90,30 +104,42 @@ def given_flags(parser, args) -> dict:
 class TrainingRun:
     """A training command from its flags to its run folder (steps 1-3 of the module doc).
 
-    Attributes: ``args``, ``task``, ``config``, ``env``, ``agent`` (new, or loaded from
-    the checkpoint), ``run`` (the :class:`runkit.RunFolder`), ``resumed``.
+    Attributes: ``args``, ``task``, ``config``, ``env``, ``agent`` (new, loaded from the
+    checkpoint, or the ``--from`` model), ``run`` (the :class:`runkit.RunFolder`),
+    ``resumed``, ``room`` (the env's keyword arguments, ``{}``: the task's own room; from
+    ``room_of(args)``), ``origin`` (the continued model: its file, phases and experience;
+    None for a new model) and ``first_phase`` (the index in the agent's curve where this
+    run's phases begin).
     """
 
-    def __init__(self, parser, task_class, script: str, argv=None):
+    def __init__(self, parser, task_class, script: str, argv=None, room_of=None):
         args = self.args = parser.parse_args(argv)
         self.resumed = bool(getattr(args, "resume", False))
         self.elapsed_before = 0.0
+        self.room, self.origin, self.start_experience = {}, None, None
         if self.resumed and args.out is None:
             refuse("--resume needs --out, the run folder to continue")
         check_output_paths(args)
         check_log_flags(args)
+        given_room = room_of(args) if room_of is not None else {}
         try:
             if self.resumed:
-                self.task, self.config = self._saved_settings(parser, task_class)
+                self.task, self.config = self._saved_settings(parser, task_class, given_room)
             else:
                 self.task = runkit.dataclass_from_args(task_class, args)
                 self.config = runkit.agent_config(args)
-            self.env = self.task.make_env()
+                self.room = given_room
+            self.env = self.task.make_env(**self.room)
             shape = image_shape(self.env, self.config)
             if len(shape) >= 2:
                 valid_centre_ranges(shape[1], shape[0], self.config.radius)
             method = agent_class(getattr(self.task, "method", "saccade-tree"))
-            self.agent = self._load_checkpoint(method) if self.resumed else method(self.config)
+            if self.resumed:
+                self.agent = self._load_checkpoint(method)
+            elif getattr(args, "from_model", None) is not None:
+                self.agent = self._continued(parser, method, Path(args.from_model))
+            else:
+                self.agent = method(self.config)
         except (ValueError, TypeError, OSError) as error:
             refuse(error)
         try:
@@ -123,17 +149,33 @@ class TrainingRun:
         self.started = time.perf_counter()
         self.recorder = None
         self.pool = None
+        self.experience = None  # the kept experience of the last iteration (save_experience)
         self.timeline = self._saved_timeline() if self.resumed else []
         self.write_config()
 
     # -- settings -------------------------------------------------------------------
     def settings(self) -> dict:
-        return {"task": dataclasses.asdict(self.task), "agent": self.config.to_dict()}
+        settings = {"task": dataclasses.asdict(self.task), "agent": self.config.to_dict()}
+        if self.room:
+            settings["room"] = to_jsonable(self.room)
+        if self.origin is not None:
+            settings["from"] = self.origin
+        return settings
+
+    @property
+    def first_phase(self) -> int:
+        return 0 if self.origin is None else int(self.origin["phases"])
+
+    def decisions(self, agent) -> int:
+        """This run's decisions so far (a continued model's earlier phases left out)."""
+        return sum(record["steps"] for record in agent.curve_[self.first_phase:])
 
     def flat_settings(self) -> dict:
-        """The task's and the agent's settings in one mapping (the MCAP log's config)."""
+        """The task's and the agent's settings in one mapping (the MCAP log's config), and
+        the changed room and the model continued, where there are."""
         settings = self.settings()
-        return {**settings["task"], **settings["agent"]}
+        extra = {name: settings[name] for name in ("room", "from") if name in settings}
+        return {**settings["task"], **settings["agent"], **extra}
 
     def write_config(self) -> None:
         self.run.write_json("config.json", {**self.settings(), "elapsed_seconds": self.elapsed()})
@@ -151,12 +193,19 @@ class TrainingRun:
         last = self.agent.curve_[-1]["phase"] if self.agent.curve_ else -1
         return [entry for entry in saved if entry.get("phase") is not None and entry["phase"] <= last]
 
-    def _saved_settings(self, parser, task_class):
+    def _saved_settings(self, parser, task_class, given_room: dict):
         folder = Path(self.args.out)
         if (folder / "summary.json").exists():
             refuse(f"{folder} is already finished (it holds summary.json); use a new --out")
         saved = self._read_config(folder)
         self.elapsed_before = float(saved.get("elapsed_seconds", 0.0))
+        self.room, self.origin = saved.get("room", {}), saved.get("from")
+        if given_room and to_jsonable(given_room) != self.room:
+            refuse(f"the room flags ask for {json.dumps(to_jsonable(given_room))}, the run's saved "
+                   f"room is {json.dumps(self.room)} ({folder / 'config.json'}); drop them to resume")
+        given_from = getattr(self.args, "from_model", None)
+        if given_from is not None and (self.origin is None or str(given_from) != self.origin["model"]):
+            refuse(f"--from {given_from} is not the model the run in {folder} continues; drop it to resume")
         task = task_class(**saved["task"])
         config = AgentConfig.from_dict(saved["agent"])
         fields = {**dataclasses.asdict(task), **config.to_dict()}
@@ -187,6 +236,38 @@ class TrainingRun:
         agent.check_env(self.env)
         return agent
 
+    def _continued(self, parser, method, path: Path):
+        """The trained model at ``path`` to learn on from (``--from``), with the settings the
+        flags may change (:data:`CONTINUING_SETTINGS`) and its run's kept experience."""
+        agent = method.load(path)
+        agent.check_env(self.env)
+        if agent.call_iteration_ is not None:
+            raise ValueError(f"{path} is a checkpoint of a run still learning; continue that run "
+                             "with --resume, or give a finished run's model.json")
+        own = agent.config.to_dict()
+        given = {name: value for name, value in given_flags(parser, self.args).items() if name in own}
+        fixed = sorted(name for name in set(given) - CONTINUING_SETTINGS
+                       if to_jsonable(given[name]) != to_jsonable(own[name]))
+        if fixed:
+            flag = "--" + fixed[0].replace("_", "-")
+            may = ", ".join("--" + name.replace("_", "-") for name in sorted(CONTINUING_SETTINGS))
+            raise ValueError(
+                f"{flag} cannot change when learning goes on from a model (--from {path}): it "
+                f"keeps its own {fixed[0]} = {own[fixed[0]]!r}; only {may} may"
+            )
+        changed = {name: value for name, value in given.items() if name in CONTINUING_SETTINGS}
+        agent.config = self.config = dataclasses.replace(agent.config, **changed)
+        kept = path.parent / EXPERIENCE_FILE
+        if agent.batch and kept.exists():
+            self.start_experience = Experience.load(kept)
+        self.origin = {
+            "model": str(path),
+            "phases": len(agent.curve_),
+            "experience": str(kept) if self.start_experience is not None else None,
+            "experience_decisions": 0 if self.start_experience is None else len(self.start_experience),
+        }
+        return agent
+
     # -- during the run ---------------------------------------------------------------
     def make_recorder(self, arena=None, action_names=None):
         """The MCAP recorder the flags ask for (a resumed run writes a new log beside the old)."""
@@ -210,9 +291,10 @@ class TrainingRun:
             folder.mkdir(parents=True, exist_ok=True)
             self.timeline.append({
                 "phase": agent.curve_[-1]["phase"] if agent.curve_ else None,
-                "decisions": sum(record["steps"] for record in agent.curve_),
+                "decisions": self.decisions(agent),
                 "seconds": self.elapsed(),
             })
+            self.experience = agent.experience_  # the newest: what the run ends with
             self.run.write_json("timeline.json", self.timeline)  # before the checkpoint: a resume
             agent.save(self.run.file("checkpoint.json"))  # drops a stamp the checkpoint lacks
             self.write_config()
@@ -234,8 +316,15 @@ class TrainingRun:
         """The ``--workers`` processes (each with its own env of the task) when there are more
         than one, started on first use and kept until :meth:`close`; else None."""
         if self.pool is None and self.config.workers > 1:
-            self.pool = WorkerPool(self.config.workers, self.task.make_env)
+            self.pool = WorkerPool(self.config.workers, functools.partial(self.task.make_env, **self.room))
         return self.pool
+
+    def save_experience(self):
+        """Write a batch strategy's kept experience at the run's end as ``experience.json``
+        beside the model (what ``--from`` continues with); None where there is none."""
+        if self.experience is None:
+            return None
+        return self.experience.save(self.run.file(EXPERIENCE_FILE))
 
     def close(self) -> None:
         """Stop the worker processes, if any."""
@@ -257,6 +346,7 @@ class TrainingRun:
             on_iteration=self.save_checkpoint,
             evaluate=evaluate,
             pool=self.worker_pool(),
+            experience=None if self.resumed else self.start_experience,
         )
 
     def finish(self, summary: dict, keys) -> dict:

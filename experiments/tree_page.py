@@ -10,7 +10,9 @@ docs/foxglove.md ('The tree') has a screenshot.
 As on ``tree.png``, a test with a frame shows it (a JPEG thumbnail in the page, at most
 :data:`MAX_THUMBNAILS` of them, those of the nodes the page opens with first, so that a
 large tree's page stays small), a word's edge its colour swatch and a leaf its action's
-arrow and share of the visits.
+arrow and share of the visits. A tree learned on from another model (``train_epuck.py
+--from``) outlines in purple the nodes grown since, and its legend counts the leaves kept
+and the subtrees pruned and grown (:func:`learner.tree.tree_changes`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 
 import cv2
 
-from experiments.tree_view import TreeView, ink
+from experiments.tree_view import NEW_COLOUR, TreeView, ink
 
 THUMBNAIL_WIDTH = 80
 """The width of a test's frame in the page, in pixels (60 high for the e-puck's 4:3)."""
@@ -60,6 +62,7 @@ def page_data(view: TreeView, opened: set[int], leaf_labels: dict[int, str] | No
                 "share": round(node.share, 3),
                 "note": leaf_labels.get(node.id, ""),
                 "frame": frames.get(node.id),
+                "new": node.new,
             }
             for node in view.nodes.values()  # level order
         ],
@@ -87,6 +90,7 @@ def write_tree_page(
     data = json.dumps(page_data(view, opened, leaf_labels), separators=(",", ":"))
     page = (
         _PAGE.replace("__TITLE__", html.escape(title))
+        .replace("__NEW__", NEW_COLOUR)
         .replace("__DATA__", data.replace("</", "<\\/"))  # no "</script>" inside the block
         .replace("__SCRIPT__", _SCRIPT)
     )
@@ -115,6 +119,7 @@ _PAGE = """<!DOCTYPE html>
   .leaf-id { fill: #666; font-size: 8px; text-anchor: start; }
   .arrow { font-size: 16px; }
   .found circle, .found rect { stroke: #d62728; stroke-width: 3; }
+  .new > circle, .new > rect { stroke: __NEW__; stroke-width: 3; }
 </style>
 </head>
 <body>
@@ -221,7 +226,8 @@ function render() {
       }
     }
     const leaf = !node.children.length;
-    const g = make("g", { class: "node" + (leaf ? " leaf" : "") + (id === found ? " found" : ""),
+    const g = make("g", { class: "node" + (leaf ? " leaf" : "") + (node.new ? " new" : "") +
+                          (id === found ? " found" : ""),
                           "data-id": id }, boxes);
     make("title", {}, g).textContent =
       `node ${id}: ${leaf ? "leaf" : node.label.replace(/\n/g, " ")}\n` +

@@ -15,7 +15,8 @@ Labels dispatch on ``test.to_dict()["kind"]``: a kind without an entry in
 So that a reader can picture what the tree looks at, not only read coordinates: a word's
 edge carries a swatch of the word's mean colour (colour words; a grey one for words with
 no colour, the SIFT codewords), an action is an arrow (:data:`ARROWS`), a word of a past
-image is marked :data:`PAST`, a leaf knows its share of all visits, and a test that reads
+image is marked :data:`PAST`, a node grown since the model a run learned on from is
+outlined in :data:`NEW_COLOUR` (the legend counts what was kept, pruned and grown), a leaf knows its share of all visits, and a test that reads
 a FOA gets a :class:`Frame`: the first of some camera images (:func:`sightings`) whose
 traversal reached it, with that FOA on it.
 """
@@ -31,7 +32,7 @@ import numpy as np
 
 from learner.colour import ColourCodebook
 from learner.history import NULL
-from learner.tree import EqualsTest, PastSaccadeTest, saccade_of
+from learner.tree import EqualsTest, PastSaccadeTest, saccade_of, tree_changes
 
 ARROWS = {
     "forward": "↑",
@@ -45,6 +46,8 @@ ARROWS = {
 """Action name -> the arrow a picture shows for it; other names (``class 3``) are shown as they are."""
 PAST = "◷"
 """The mark of a word read in a past image (a clock face): a past saccade's edges."""
+NEW_COLOUR = "#9467bd"
+"""The (purple) outline of a node grown since the model a run learned on from (``NodeView.new``)."""
 NO_COLOUR = "#d9d9d9"
 """The swatch of a word that has no colour (a SIFT codeword): grey, with its number."""
 
@@ -214,6 +217,7 @@ class NodeView:
     action: str  # a leaf's greedy action; a subtree's: that of most of its leaves' visits
     arrow: str  # that action's arrow (or its name)
     share: float  # the fraction of the subtree's leaf visits (or leaves) with that action
+    new: bool = False  # grown since the model learning went on from (TreeView's ``changes``)
 
     @property
     def is_leaf(self) -> bool:
@@ -225,11 +229,15 @@ class TreeView:
 
     ``greedy(leaf_id) -> action index``; ``n_codewords`` names the word ``EMPTY``;
     ``colours`` (:func:`word_colours`) gives each word's swatch, else words are grey;
-    ``frames`` (:func:`node_frames`) a camera frame for some test nodes.
+    ``frames`` (:func:`node_frames`) a camera frame for some test nodes; ``changes``
+    (:func:`learner.tree.tree_changes` from the model a run learned on from) marks the
+    nodes grown since (``NodeView.new``) and says in the legend what was pruned.
     """
 
-    def __init__(self, tree, greedy, n_codewords: int, action_names, colours=None, frames=None):
+    def __init__(self, tree, greedy, n_codewords: int, action_names, colours=None, frames=None,
+                 changes=None):
         self.tree = tree
+        self.changes = changes
         self.root = tree.root
         self.n_leaves = tree.n_leaves
         self.average_depth = tree.average_depth()
@@ -279,24 +287,35 @@ class TreeView:
                 action=str(action_names[action]),
                 arrow=arrow(str(action_names[action])),
                 share=counts[action] / sum(counts.values()),
+                new=changes is not None and node_id in changes.new,
             )
 
     @classmethod
-    def of_agent(cls, agent, episodes=()) -> TreeView:
+    def of_agent(cls, agent, episodes=(), before=None) -> TreeView:
         """The view of a fitted agent's tree, its frames from the camera images of
-        ``episodes`` (:func:`sightings`; none: no frames)."""
+        ``episodes`` (:func:`sightings`; none: no frames), its changes from the tree
+        ``before`` (the model it learned on from), if given."""
         seen = sightings(agent, episodes)
         return cls(
             agent.tree_, agent.q_table_.greedy, agent.codebook_.n_codewords, agent.action_names_,
             colours=word_colours(agent.codebook_),
             frames=node_frames(agent.tree_, seen, agent.config.radius),
+            changes=None if before is None else tree_changes(before, agent.tree_),
         )
 
     def legend(self) -> str:
-        """What the marks mean, as one line: the arrows of the actions and :data:`PAST`."""
+        """What the marks mean, as one line: the arrows of the actions, :data:`PAST` and,
+        for a tree learned on from another, what it kept, pruned and grew."""
         marks = [f"{mark} {name}" for name, mark in self.arrows.items()]
         if any(node.kind == "past-saccade" for node in self.nodes.values()):
             marks.append(f"{PAST} a word read in a past image")
+        if self.changes is not None:
+            c = self.changes
+            marks.append(
+                f"purple outline: grown since the model it learned on from ({c.kept_leaves} leaves kept; "
+                f"{len(c.pruned)} subtrees of {c.pruned_leaves} leaves pruned, "
+                f"{len(c.regrown)} of {c.regrown_leaves} grown)"
+            )
         return "   ".join(marks)
 
     def expanded(self, max_boxes: int, max_depth: int | None = None) -> set[int]:

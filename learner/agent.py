@@ -116,6 +116,7 @@ class SaccadeTreeAgent:
         codebook: Codebook | None = None,
         evaluate=None,
         pool=None,
+        experience: Experience | None = None,
     ) -> SaccadeTreeAgent:
         """Run Table I on ``env`` (a Gymnasium environment with a discrete action space).
 
@@ -145,6 +146,11 @@ class SaccadeTreeAgent:
         pool : learner.pool.WorkerPool, optional
             ``config.workers`` processes, each with its own env like ``env``: needed when
             ``workers > 1`` (learner/parallel.py says what runs where).
+        experience : learner.fitted.Experience, optional
+            A batch strategy's kept experience to start from instead of none: a trained
+            model's own (its run's ``experience.json``), when learning goes on in a changed
+            env (section III.D), so that the first fit there still knows what the old room
+            taught; the newest ``fitted_experience`` decisions are kept as the new ones come.
         """
         callback = CallbackList(
             list(callbacks) if not isinstance(callbacks, Callback) else [callbacks]
@@ -160,7 +166,7 @@ class SaccadeTreeAgent:
             self.finished_ = False
             self.converged_ = False
             self.memories_ = {}
-            self.experience_ = self._new_experience()
+            self.experience_ = self._new_experience(experience)
         bound = self.config.max_iterations if max_iterations is None else int(max_iterations)
         self._pool = self._check_pool(pool)
         last = self.curve_[-1] if self.curve_ else None
@@ -509,10 +515,26 @@ class SaccadeTreeAgent:
         learner/growth.py): the grid is read at every decision, Q fixed in both phases."""
         return self.growth.batch
 
-    def _new_experience(self) -> Experience | None:
+    def _new_experience(self, start: Experience | None = None) -> Experience | None:
+        """An empty kept experience for a batch strategy (None for the incremental tree), or
+        ``start``'s decisions in one of this config's capacity; a ValueError if ``start``
+        cannot serve (the incremental tree keeps none, or its rows read other tests)."""
+        if start is not None and not self.batch:
+            raise ValueError(
+                f"tree_fitting={self.config.tree_fitting!r} keeps no experience; start from "
+                "none, or continue a teacher-student or fitted-q model"
+            )
         if not self.batch:
             return None
-        return Experience(len(self.fitted_tests_), self.config.fitted_experience)
+        n_tests = len(self.fitted_tests_)
+        if start is None:
+            return Experience(n_tests, self.config.fitted_experience)
+        if start.n_tests != n_tests:
+            raise ValueError(
+                f"the experience reads {start.n_tests} tests a decision, this model's grid "
+                f"{n_tests}: give the experience its own run wrote"
+            )
+        return start.with_capacity(self.config.fitted_experience)
 
     def history_length(self) -> int:
         """Decisions a :class:`learner.history.History` must remember for this config's tests."""

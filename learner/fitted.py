@@ -33,14 +33,17 @@ from __future__ import annotations
 import base64
 import binascii
 import heapq
+import json
 import zlib
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from learner.foa import valid_centre_ranges
 from learner.history import NULL
+from learner.jsonable import write_atomically
 from learner.qtable import QTable
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest, SaccadeTree
 
@@ -143,6 +146,31 @@ class Experience:
         arrays["rows"], arrays["next_rows"] = arrays["rows"][:, columns], arrays["next_rows"][:, columns]
         return Experience._of(len(columns), self.capacity, arrays)
 
+    def with_capacity(self, capacity: int) -> Experience:
+        """The same decisions (the newest ``capacity`` of them) in an experience of that bound."""
+        return Experience._of(self.n_tests, capacity, {
+            name: array[-capacity:] for name, array in self._arrays().items()
+        })
+
+    def save(self, path) -> Path:
+        """Write :meth:`to_dict` as JSON, atomically (a run's ``experience.json``)."""
+        return write_atomically(Path(path), json.dumps({"format": EXPERIENCE_FORMAT, **self.to_dict()}))
+
+    @classmethod
+    def load(cls, path) -> Experience:
+        """Read :meth:`save`'s file; a corrupt one raises ``ValueError`` naming it."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict) or data.get("format") != EXPERIENCE_FORMAT:
+                raise ValueError(f"it is not a {EXPERIENCE_FORMAT!r} file")
+            return cls.from_dict(data)
+        except (ValueError, KeyError, TypeError) as error:
+            raise ValueError(
+                f"{path} is not a readable experience ({type(error).__name__}: {error}); "
+                "move it away to start from none"
+            ) from error
+
     @classmethod
     def _of(cls, n_tests: int, capacity: int, arrays: dict) -> Experience:
         experience = cls(n_tests, capacity)
@@ -176,6 +204,9 @@ class Experience:
             raise ValueError("the experience's arrays hold different numbers of decisions")
         return cls._of(n_tests, int(data["capacity"]), arrays)
 
+
+#: The ``format`` of :meth:`Experience.save`'s file.
+EXPERIENCE_FORMAT = "saccade-tree-experience"
 
 #: How :meth:`Experience.to_dict` writes an array: its little-endian bytes, zlib, base64.
 PACKED = "zlib-base64"

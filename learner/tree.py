@@ -493,3 +493,77 @@ class SaccadeTree:
             if missing:
                 raise ValueError(f"node {node.id} has children {missing} that are not in the tree")
         return tree
+
+
+@dataclass(frozen=True)
+class TreeChanges:
+    """What learning on made of a tree (paper section III.D, Fig. 6: the tree re-learns
+    after the world changes, pruning what no longer serves): :func:`tree_changes`.
+
+    A node of the new tree is *kept* where the old tree has a node on the same path (the
+    same tests answered the same way from the root) that asks the same test, or is a leaf
+    there too; every other node is *new*. A *pruned* subtree is an old node whose path the
+    new tree no longer has, or whose test it no longer asks there, below a kept parent; a
+    *regrown* one is a new node below a kept parent (or the root, if that is new)."""
+
+    new: frozenset[int]
+    """The new tree's nodes that are not the old tree's."""
+    pruned: tuple[int, ...]
+    """The old tree's roots of the subtrees gone (old node ids)."""
+    regrown: tuple[int, ...]
+    """The new tree's roots of the subtrees grown in their place or beside them."""
+    kept_leaves: int
+    pruned_leaves: int
+    regrown_leaves: int
+
+    def to_dict(self) -> dict:
+        return {
+            "kept_leaves": self.kept_leaves,
+            "pruned_subtrees": len(self.pruned),
+            "pruned_leaves": self.pruned_leaves,
+            "regrown_subtrees": len(self.regrown),
+            "regrown_leaves": self.regrown_leaves,
+        }
+
+
+def _paths(tree: SaccadeTree) -> dict[int, tuple]:
+    """Each node's path: the (test, value) pairs from the root down to it."""
+    paths = {tree.root: ()}
+    for node_id in tree.level_order():
+        node = tree.nodes[node_id]
+        for value, child in node.children.items():
+            paths[child] = paths[node_id] + ((node.test, value),)
+    return paths
+
+
+def tree_changes(before: SaccadeTree, after: SaccadeTree) -> TreeChanges:
+    """How ``after`` (a tree learned on from ``before``) differs from it: :class:`TreeChanges`.
+    An old leaf whose path the new tree has, split further, is not pruned: it was grown on."""
+    old_paths, new_paths = _paths(before), _paths(after)
+    old = {path: before.nodes[node_id] for node_id, path in old_paths.items()}
+    new = {path: after.nodes[node_id] for node_id, path in new_paths.items()}
+    kept = {n for n in after.nodes if new_paths[n] in old and old[new_paths[n]].test == after.nodes[n].test}
+    kept_paths = {new_paths[n] for n in kept}
+
+    def below_kept(tree, node_id: int, paths: dict) -> bool:
+        parent = tree.nodes[node_id].parent
+        return parent is None or paths[parent] in kept_paths
+
+    regrown = tuple(n for n in after.level_order() if n not in kept and below_kept(after, n, new_paths))
+    pruned = tuple(
+        n for n in before.level_order()
+        if old_paths[n] not in kept_paths and below_kept(before, n, old_paths)
+        and not (before.nodes[n].is_leaf and old_paths[n] in new)
+    )
+
+    def leaves(tree, roots) -> int:
+        return sum(tree.nodes[n].is_leaf for root in roots for n in tree.subtree(root))
+
+    return TreeChanges(
+        new=frozenset(set(after.nodes) - kept),
+        pruned=pruned,
+        regrown=regrown,
+        kept_leaves=sum(after.nodes[n].is_leaf for n in kept),
+        pruned_leaves=leaves(before, pruned),
+        regrown_leaves=leaves(after, regrown),
+    )
