@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """The pictures of docs/epuck.md: an overhead view and the robot camera at a few poses.
 
-With ``--variations``, also ``variations.png`` (docs/variations.md): a row per room, the
-training room first and then every named variation (sim/registration.py ``VARIATIONS``),
+With ``--variations``, also ``variations.jpg`` (docs/variations.md; a JPEG, a sixth of a
+PNG's bytes): a row per room, the training room first and then every named variation (sim/registration.py ``VARIATIONS``),
 each its overhead view and the camera at three poses: the room's home pose, facing the
 west wall and facing the north wall, past the obstacle.
 
@@ -40,7 +40,7 @@ CAMERA_POSES = (
 #: (the distractor's) from the east and the north wall (the goal's corners) from the south, past the obstacle.
 VARIATION_POSES = ((0.28, -0.12, math.pi), (0.15, -0.25, math.pi / 2))
 ROW_HEIGHT = 150
-"""Pixels of a row of variations.png (the views are 240 high; scaled down to keep it small)."""
+"""Pixels of a row of variations.jpg (the views are 240 high; scaled down to keep it small)."""
 
 
 def room_row(name: str, options: dict, walls: str) -> np.ndarray:
@@ -65,7 +65,7 @@ def variations_sheet(path: Path, walls: str = "photos") -> Path:
     """``path``: the training room's row, then one per named variation."""
     rows = [room_row("training room", {}, walls)]
     rows += [room_row(f"{row.name} ({row.group})", dict(row.options), walls) for row in VARIATIONS]
-    cv2.imwrite(str(path), np.vstack(rows))
+    cv2.imwrite(str(path), np.vstack(rows), [cv2.IMWRITE_JPEG_QUALITY, 85])
     return path
 
 
@@ -79,7 +79,7 @@ def main(argv=None) -> None:
         help="what the walls show (default: photos)",
     )
     parser.add_argument("--variations", action="store_true",
-                        help="also variations.png: every named variation's room (docs/variations.md)")
+                        help="also variations.jpg: every named variation's room (docs/variations.md)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     env = EpuckServoEnv(render_mode="rgb_array", walls=args.walls)
@@ -94,7 +94,7 @@ def main(argv=None) -> None:
     env.close()
     print(f"wrote {args.out / 'epuck_overhead.png'} and {args.out / 'epuck_camera_views.png'}")
     if args.variations:
-        print(f"wrote {variations_sheet(args.out / 'variations.png', args.walls)}")
+        print(f"wrote {variations_sheet(args.out / 'variations.jpg', args.walls)}")
 
 
 if __name__ == "__main__":

@@ -136,6 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="learn on from this trained model (a run's model.json), in the room the room flags "
         "give; only --max-iterations, --max-episodes, --workers and --teacher-jobs may change",
     )
+    parser.add_argument(
+        "--forget-experience", action="store_true",
+        help="with --from: start the kept experience empty (learn on from the tree, values and "
+        "codebook only), not from the experience.json beside the model",
+    )
     add_room_arguments(parser)
     return parser
 

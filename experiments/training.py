@@ -15,7 +15,8 @@
 4. ``--from MODEL`` (where the command offers it) goes on learning from a trained model,
    in the room the command's room flags describe (docs/variations.md, 'Relearning'): its
    codebook, tree, values and generator, and the kept experience its run wrote beside it
-   (``experience.json``); only how long and on how many workers it learns may change.
+   (``experience.json``; ``--forget-experience``: none); only how long and on how many
+   workers it learns may change.
    The run's own steps, curve and timeline start at the model's last phase.
 
 docs/reliability.md lists every bad input and fault and what happens.
@@ -119,6 +120,8 @@ class TrainingRun:
         self.room, self.origin, self.start_experience = {}, None, None
         if self.resumed and args.out is None:
             refuse("--resume needs --out, the run folder to continue")
+        if getattr(args, "forget_experience", False) and getattr(args, "from_model", None) is None:
+            refuse("--forget-experience goes with --from MODEL: a new model has no experience to forget")
         check_output_paths(args)
         check_log_flags(args)
         given_room = room_of(args) if room_of is not None else {}
@@ -258,12 +261,13 @@ class TrainingRun:
         changed = {name: value for name, value in given.items() if name in CONTINUING_SETTINGS}
         agent.config = self.config = dataclasses.replace(agent.config, **changed)
         kept = path.parent / EXPERIENCE_FILE
-        if agent.batch and kept.exists():
+        if agent.batch and kept.exists() and not getattr(self.args, "forget_experience", False):
             self.start_experience = Experience.load(kept)
         self.origin = {
             "model": str(path),
             "phases": len(agent.curve_),
             "experience": str(kept) if self.start_experience is not None else None,
+            "experience_forgotten": bool(getattr(self.args, "forget_experience", False)),
             "experience_decisions": 0 if self.start_experience is None else len(self.start_experience),
         }
         return agent

@@ -18,7 +18,7 @@ from learner.tree import HistoryTest, SaccadeTest, SaccadeTree, tree_changes
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "scripts" / "train_epuck.py"
 TINY = ["--max-episodes", "3", "--max-iterations", "2", "--max-episode-steps", "12", "--eval-starts", "2",
-        "--phase-eval-starts", "2", "--codebook-images", "15", "--quiet", "--no-log"]
+        "--phase-eval-starts", "2", "--codebook-images", "15", "--quiet"]
 HAVE_SB3 = importlib.util.find_spec("stable_baselines3") is not None
 
 
@@ -30,7 +30,7 @@ def train(*arguments, check=True):
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     out = tmp_path_factory.mktemp("relearn") / "base"
-    train("--seed", "3", "--workers", "1", "--out", str(out))
+    train("--seed", "3", "--workers", "1", "--no-log", "--out", str(out))
     return out
 
 
@@ -38,7 +38,7 @@ def trained(tmp_path_factory):
 def continued(trained):
     out = trained.parent / "north_west"
     done = train("--from", str(trained / "model.json"), "--variant", "GoalNorthWest", "--workers", "1",
-                 "--out", str(out))
+                 "--log-every", "1", "--out", str(out))
     (out / "stdout.txt").write_text(done.stdout)
     return out
 
@@ -120,16 +120,44 @@ def test_a_model_learns_on_in_a_changed_room_from_its_tree_values_and_experience
 
 @pytest.mark.slow
 def test_learning_on_keeps_the_models_settings_and_its_room_on_resume(trained, continued, tmp_path):
-    done = train("--from", str(trained / "model.json"), "--seed", "9", "--out", str(tmp_path / "r"), check=False)
+    done = train("--from", str(trained / "model.json"), "--seed", "9", "--out", str(tmp_path / "r"), "--no-log",
+                 check=False)
     assert done.returncode == 2 and "--seed cannot change when learning goes on from a model" in done.stderr
     assert not (tmp_path / "r").exists()  # refused before any work
     unfinished = tmp_path / "unfinished"
     shutil.copytree(continued, unfinished)
     (unfinished / "summary.json").unlink()
-    done = train("--out", str(unfinished), "--resume", "--variant", "Dim", check=False)
+    done = train("--out", str(unfinished), "--resume", "--variant", "Dim", "--no-log", check=False)
     assert done.returncode == 2 and "the run's saved room is" in done.stderr
-    done = train("--out", str(unfinished), "--resume", "--from", str(unfinished / "model.json"), check=False)
+    done = train("--out", str(unfinished), "--resume", "--from", str(unfinished / "model.json"), "--no-log",
+                 check=False)
     assert done.returncode == 2 and "is not the model the run in" in done.stderr
+
+
+@pytest.mark.slow
+def test_the_relearning_log_holds_the_changed_room_and_replay_draws_it(continued, tmp_path):
+    from experiments import replay
+    from recording import read_run
+
+    run = read_run(continued / "log.mcap")
+    config = run.metadata["config"]
+    assert json.loads(config["room"]) == {"goal_corner": "north-west"}
+    assert json.loads(config["from"])["phases"] > 0
+    (goal,) = [entity for entity in run.messages("/arena")[0].entities if entity.id == "goal"]
+    centre = goal.cubes[0].pose.position
+    assert centre.x < 0 < centre.y  # the goal in the north-west corner, as Foxglove's 3D panel shows it
+    paths = replay.recorded_paths(run)
+    assert paths and min(key[0] for key in paths) >= json.loads(config["from"])["phases"]  # this run's phases
+    out = tmp_path / "map.png"
+    assert replay.main([str(continued / "log.mcap"), "--map", str(out)]) == 0 and out.stat().st_size > 10_000
+
+
+def test_the_variations_picture_has_a_row_a_room_each_showing_its_change():
+    from experiments.epuck_pictures import ROW_HEIGHT, room_row
+
+    training, moved = room_row("training room", {}, "photos"), room_row("GoalNorthWest", {"goal_corner": "north-west"}, "photos")
+    assert training.shape == moved.shape and training.shape[0] == ROW_HEIGHT and training.shape[1] > 3 * ROW_HEIGHT
+    assert np.abs(training.astype(int) - moved.astype(int)).mean() > 1  # the goal moved shows
 
 
 @pytest.mark.slow
