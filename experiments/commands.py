@@ -16,6 +16,7 @@ COMMANDS = {
     "probe-epuck": "probe_epuck",
     "tradeoff-epuck": "tradeoff_epuck",
     "curves-epuck": "curves_epuck",
+    "zero-shot-epuck": "zero_shot_epuck",
     "epuck-baselines": "epuck_baselines",
     "epuck-video": "epuck_video",
     "epuck-pictures": "epuck_pictures",

@@ -176,3 +176,21 @@ def test_ppo_is_fine_tuned_from_its_saved_model_in_a_changed_room(tmp_path):
     assert curves_epuck.ppo_kind(tmp_path / "tuned") == "PPO, fine-tuned"
     with pytest.raises(SystemExit):
         epuck_baselines.main(["--method", "pose", "--from", str(tmp_path / "base" / "model.zip")])
+
+
+@pytest.mark.slow
+def test_the_zero_shot_table_evaluates_each_model_once_a_room_and_gives_each_seed(trained, tmp_path):
+    from experiments import zero_shot_epuck
+
+    flags = ["--tree", str(trained / "model.json"), "--variants", "Dim,RedBox", "--starts", "2", "--out", str(tmp_path)]
+    table = zero_shot_epuck.main(flags)
+    assert list(table) == ["Dim", "RedBox"]
+    dim = table["Dim"]["saccade tree"]
+    saved = json.loads((tmp_path / "base_Dim.json").read_text())
+    assert dim["seeds"] == [saved["changed_room"]["success_rate"]] and dim["interval_95"] == [dim["mean"]] * 2
+    assert dim["drop"] == pytest.approx(saved["training_room"]["success_rate"] - dim["mean"])
+    written = (tmp_path / "base_Dim.json").stat().st_mtime_ns
+    assert zero_shot_epuck.main(flags) == table and (tmp_path / "base_Dim.json").stat().st_mtime_ns == written
+    assert "| appearance-easy | Dim |" in (tmp_path / "table.md").read_text()
+    with pytest.raises(SystemExit):  # the saved evaluations are of 2 starts
+        zero_shot_epuck.main([*flags[:-4], "--starts", "3", "--out", str(tmp_path)])
