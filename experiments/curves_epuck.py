@@ -23,7 +23,7 @@ from a model (``train_epuck.py --from``) counts its own steps and seconds from 0
 point the model's validation success in the room before relearning; a PPO run fine-tuned
 from a saved model (``--from``) starts likewise. Runs are grouped by what they are: "saccade
 tree" / "PPO" learning anew (in a changed room: "..., from scratch"), "saccade tree, learning
-on" and "PPO, fine-tuned".
+on" (with ``--forget-experience``: "... without its experience") and "PPO, fine-tuned".
 
     python scripts/curves_epuck.py --tree runs/tree_s0 runs/tree_s1 runs/tree_s2 \\
         --ppo runs/ppo_s0 runs/ppo_s1 runs/ppo_s2 --out docs/img/epuck_curves.png
@@ -60,7 +60,8 @@ def tree_kind(folder: Path) -> str:
     """What a ``train_epuck.py`` run is, as the figure's groups name it."""
     config = read_json(folder / "config.json")
     if config.get("from"):
-        return "saccade tree, learning on"
+        forgotten = config["from"].get("experience_forgotten")
+        return "saccade tree, learning on" + (" without its experience" if forgotten else "")
     return "saccade tree, from scratch" if config.get("room") else "saccade tree"
 
 
@@ -171,6 +172,7 @@ def markdown(rows: list[dict]) -> str:
 def draw(learners: dict, path: Path, title: str) -> None:
     figure, panels = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     colours = {"saccade tree": "tab:green", "PPO": "tab:blue", "saccade tree, learning on": "tab:green",
+               "saccade tree, learning on without its experience": "tab:purple",
                "saccade tree, from scratch": "tab:olive", "PPO, fine-tuned": "tab:blue",
                "PPO, from scratch": "tab:cyan"}
     for panel, axis in zip(panels, AXES, strict=True):
