@@ -296,7 +296,8 @@ def main(argv=None) -> dict:
         changes = summary["tree_changes"]
         print(f"against the model it learned on from: {changes['kept_leaves']} leaves kept, "
               f"{changes['pruned_subtrees']} subtrees of {changes['pruned_leaves']} leaves pruned, "
-              f"{changes['regrown_subtrees']} of {changes['regrown_leaves']} grown (tree.html)")
+              f"{changes['regrown_subtrees']} of {changes['regrown_leaves']} grown; "
+              f"{changes['tests_kept']} of its tests asked before, {changes['tests_new']} new (tree.html)")
     if summary["log_bytes"]:
         print(f"log: {summary['log_bytes'] / 1e6:.1f} MB ({summary['log_bytes_per_decision']:.0f} bytes/decision)")
     print(f"run folder: {run.path}")

@@ -314,7 +314,8 @@ class TreeView:
             marks.append(
                 f"purple outline: grown since the model it learned on from ({c.kept_leaves} leaves kept; "
                 f"{len(c.pruned)} subtrees of {c.pruned_leaves} leaves pruned, "
-                f"{len(c.regrown)} of {c.regrown_leaves} grown)"
+                f"{len(c.regrown)} of {c.regrown_leaves} grown; {c.tests_kept} of its tests asked "
+                f"before, {c.tests_new} new)"
             )
         return "   ".join(marks)
 

@@ -515,10 +515,17 @@ class TreeChanges:
     kept_leaves: int
     pruned_leaves: int
     regrown_leaves: int
+    tests_kept: int = 0
+    """The distinct tests of the new tree that the old one asked too, anywhere in it: where
+    the tree still looks, even where the paths to it changed."""
+    tests_new: int = 0
+    """The distinct tests of the new tree the old one never asked."""
 
     def to_dict(self) -> dict:
         return {
             "kept_leaves": self.kept_leaves,
+            "tests_kept": self.tests_kept,
+            "tests_new": self.tests_new,
             "pruned_subtrees": len(self.pruned),
             "pruned_leaves": self.pruned_leaves,
             "regrown_subtrees": len(self.regrown),
@@ -559,6 +566,9 @@ def tree_changes(before: SaccadeTree, after: SaccadeTree) -> TreeChanges:
     def leaves(tree, roots) -> int:
         return sum(tree.nodes[n].is_leaf for root in roots for n in tree.subtree(root))
 
+    def tests(tree) -> set:
+        return {node.test for node in tree.nodes.values() if node.test is not None}
+
     return TreeChanges(
         new=frozenset(set(after.nodes) - kept),
         pruned=pruned,
@@ -566,4 +576,6 @@ def tree_changes(before: SaccadeTree, after: SaccadeTree) -> TreeChanges:
         kept_leaves=sum(after.nodes[n].is_leaf for n in kept),
         pruned_leaves=leaves(before, pruned),
         regrown_leaves=leaves(after, regrown),
+        tests_kept=len(tests(after) & tests(before)),
+        tests_new=len(tests(after) - tests(before)),
     )

@@ -72,8 +72,8 @@ def test_the_tree_changes_name_what_was_kept_pruned_and_grown():
     before.split(old_kids[1], SaccadeTest(20, 20), {0: 1, 1: 1})  # pruned: a leaf in the new tree
     after.split(new_kids[2], SaccadeTest(30, 30), {0: 1, 1: 1, 2: 1})  # grown below an old leaf
     changes = tree_changes(before, after)
-    assert changes.to_dict() == {"kept_leaves": 2, "pruned_subtrees": 1, "pruned_leaves": 2,
-                                 "regrown_subtrees": 2, "regrown_leaves": 4}
+    assert changes.to_dict() == {"kept_leaves": 2, "tests_kept": 2, "tests_new": 1, "pruned_subtrees": 1,
+                                 "pruned_leaves": 2, "regrown_subtrees": 2, "regrown_leaves": 4}
     assert changes.pruned == (old_kids[1],) and changes.regrown == (new_kids[1], new_kids[2])
     assert tree_changes(before, before).to_dict()["kept_leaves"] == before.n_leaves
     assert not tree_changes(before, before).new
