@@ -151,7 +151,8 @@ def tree_figure(
         colour = "tab:blue" if node.kind == "history" else "tab:green"
         below = 0.0  # points from the node's centre down to where its text starts
         if node_id in view.frames:
-            below = _frame(axes, (x, y), view.frames[node_id].thumbnail(frame_pixels), colour)
+            below = _frame(axes, (x, y), view.frames[node_id].thumbnail(frame_pixels),
+                           NEW_COLOUR if node.new else colour)
         elif node_id in opened:
             axes.scatter([x], [y], s=900, color=colour, alpha=0.3, zorder=2,
                          edgecolors=NEW_COLOUR if node.new else "none", linewidths=2.5)
