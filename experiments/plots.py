@@ -3,6 +3,7 @@ with the whole tree as ``tree.html``) and learning curves."""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -173,8 +174,8 @@ def tree_figure(
     if n_folded:
         heading += f"\n{n_folded} subtrees folded into grey boxes (their leaves, visits and best action)"
     legend = view.legend()
-    if legend:
-        heading += "\n" + legend
+    if legend:  # wrapped to the picture's width (about 9 characters an inch at its size)
+        heading += "\n" + textwrap.fill(legend, max(60, int(9 * figure.get_figwidth())))
     axes.set_title(heading)
     axes.axis("off")
     axes.set_ylim(-depth - 1.2, 0.6)

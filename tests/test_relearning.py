@@ -194,3 +194,16 @@ def test_the_zero_shot_table_evaluates_each_model_once_a_room_and_gives_each_see
     assert "| appearance-easy | Dim |" in (tmp_path / "table.md").read_text()
     with pytest.raises(SystemExit):  # the saved evaluations are of 2 starts
         zero_shot_epuck.main([*flags[:-4], "--starts", "3", "--out", str(tmp_path)])
+
+
+@pytest.mark.slow
+def test_draw_tree_outlines_what_grew_since_the_model_a_run_learned_on_from(trained, continued, tmp_path):
+    from experiments import draw_tree
+
+    assert draw_tree.main([str(continued / "model.json"), "--no-frames", "--out", str(tmp_path / "a")]) == 0
+    assert "purple outline: grown since" in (tmp_path / "a" / "tree.html").read_text()
+    assert draw_tree.main([str(trained / "model.json"), "--no-frames", "--out", str(tmp_path / "b")]) == 0
+    assert "purple outline" not in (tmp_path / "b" / "tree.html").read_text()  # a model learned anew
+    assert draw_tree.main([str(trained / "model.json"), "--no-frames", "--before", str(trained / "model.json"),
+                           "--out", str(tmp_path / "c")]) == 0
+    assert '"new":true' not in (tmp_path / "c" / "tree.html").read_text()  # nothing grew since itself
