@@ -103,7 +103,7 @@ def given_flags(parser, args) -> dict:
 
 
 class TrainingRun:
-    """A training command from its flags to its run folder (steps 1-3 of the module doc).
+    """A training command from its flags to its run folder (steps 1-4 of the module doc).
 
     Attributes: ``args``, ``task``, ``config``, ``env``, ``agent`` (new, loaded from the
     checkpoint, or the ``--from`` model), ``run`` (the :class:`runkit.RunFolder`),

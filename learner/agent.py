@@ -58,7 +58,7 @@ from learner.fitted import Experience, grid_points, grid_row, grid_tests
 from learner.foa import FoaExtractor, codebook_from_dict, make_codebook
 from learner.growth import GROWTHS
 from learner.history import NULL, History
-from learner.jsonable import write_atomically
+from learner.jsonable import read_json_file, write_atomically
 from learner.memory import LeafMemory
 from learner.parallel import run_phase
 from learner.percept import Percept
@@ -353,24 +353,20 @@ class SaccadeTreeAgent:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no model file at {path}; train one first or check the path")
-        try:
-            data = json.loads(path.read_text())
-            if not isinstance(data, dict):
-                raise ValueError(f"it holds a JSON {type(data).__name__}, not a model object")
-            if data.get("format") != MODEL_FORMAT:
-                raise ValueError(f"format is {data.get('format')!r}, not {MODEL_FORMAT!r}")
-            version = data.get("version")
-            if not isinstance(version, int) or not 1 <= version <= MODEL_VERSION:
-                raise ValueError(
-                    f"it is model version {version!r}, this saccade-tree reads versions 1 to "
-                    f"{MODEL_VERSION}: load it with the release that wrote it"
-                )
-            return cls.from_dict(data)
-        except (ValueError, KeyError, TypeError) as error:
+        return read_json_file(path, "saccade-tree model", "re-train, or load an earlier checkpoint",
+                              cls._checked_model)
+
+    @classmethod
+    def _checked_model(cls, data: dict) -> SaccadeTreeAgent:
+        if data.get("format") != MODEL_FORMAT:
+            raise ValueError(f"format is {data.get('format')!r}, not {MODEL_FORMAT!r}")
+        version = data.get("version")
+        if not isinstance(version, int) or not 1 <= version <= MODEL_VERSION:
             raise ValueError(
-                f"{path} is not a readable saccade-tree model ({type(error).__name__}: {error}); "
-                "re-train, or load an earlier checkpoint"
-            ) from error
+                f"it is model version {version!r}, this saccade-tree reads versions 1 to "
+                f"{MODEL_VERSION}: load it with the release that wrote it"
+            )
+        return cls.from_dict(data)
 
     @classmethod
     def from_dict(cls, data: dict) -> SaccadeTreeAgent:

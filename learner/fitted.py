@@ -43,7 +43,7 @@ import numpy as np
 
 from learner.foa import valid_centre_ranges
 from learner.history import NULL
-from learner.jsonable import write_atomically
+from learner.jsonable import read_json_file, write_atomically
 from learner.qtable import QTable
 from learner.tree import HistoryTest, PastSaccadeTest, SaccadeTest, SaccadeTree
 
@@ -159,17 +159,12 @@ class Experience:
     @classmethod
     def load(cls, path) -> Experience:
         """Read :meth:`save`'s file; a corrupt one raises ``ValueError`` naming it."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-            if not isinstance(data, dict) or data.get("format") != EXPERIENCE_FORMAT:
+        def checked(data: dict) -> Experience:
+            if data.get("format") != EXPERIENCE_FORMAT:
                 raise ValueError(f"it is not a {EXPERIENCE_FORMAT!r} file")
             return cls.from_dict(data)
-        except (ValueError, KeyError, TypeError) as error:
-            raise ValueError(
-                f"{path} is not a readable experience ({type(error).__name__}: {error}); "
-                "move it away to start from none"
-            ) from error
+
+        return read_json_file(path, "experience", "move it away to start from none", checked)
 
     @classmethod
     def _of(cls, n_tests: int, capacity: int, arrays: dict) -> Experience:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -34,6 +35,19 @@ def to_jsonable(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return to_jsonable(dataclasses.asdict(value))
     raise TypeError(f"cannot write a {type(value).__name__} as JSON: {value!r}")
+
+
+def read_json_file(path: Path, what: str, fix: str, parse):
+    """``parse(data)`` of the JSON object in ``path``; a file that does not parse, holds no
+    object, or that ``parse`` refuses (``ValueError``, ``KeyError``, ``TypeError``) raises
+    one ``ValueError`` naming the file, the ``what`` it should be and the ``fix``."""
+    try:
+        data = json.loads(Path(path).read_text())
+        if not isinstance(data, dict):
+            raise ValueError(f"it holds a JSON {type(data).__name__}, not an object")
+        return parse(data)
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path} is not a readable {what} ({type(error).__name__}: {error}); {fix}") from error
 
 
 def write_atomically(path: Path, text: str) -> Path:

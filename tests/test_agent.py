@@ -242,7 +242,7 @@ def test_acting_on_what_is_not_a_uint8_image_names_the_problem(learned, image):
 def test_json_that_is_not_a_model_object_is_refused(tmp_path, text):
     path = tmp_path / "model.json"
     path.write_text(text)
-    with pytest.raises(ValueError, match="not a model object"):
+    with pytest.raises(ValueError, match="model.json is not a readable saccade-tree model .*holds a JSON .*, not an object"):
         SaccadeTreeAgent.load(path)
 
 
