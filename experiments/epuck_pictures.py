@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """The pictures of docs/epuck.md: an overhead view and the robot camera at a few poses.
 
-With ``--variations``, also ``variations.jpg`` (docs/variations.md; a JPEG, a sixth of a
-PNG's bytes): a row per room, the training room first and then every named variation (sim/registration.py ``VARIATIONS``),
-each its overhead view and the camera at three poses: the room's home pose, facing the
+With ``--variations``, also ``variations.jpg`` (docs/variations.md; a JPEG, as its rows are
+photographs): a row per room, the training room first and then every named variation
+(sim/registration.py ``VARIATIONS``), each its overhead view and the camera at three poses: the room's home pose, facing the
 west wall and facing the north wall, past the obstacle.
 
     python scripts/epuck_pictures.py --out docs/img

@@ -71,9 +71,7 @@ def ppo_policy(path: Path):
     task = EpuckTask()
 
     def make_env(**room):
-        return ppo_baseline.CameraFrames(
-            task.make_env(**room), settings.width, settings.height, settings.frames
-        )
+        return ppo_baseline.camera_env(task, settings, room)
 
     return ppo_baseline.GreedyPpo(model), task, make_env
 

@@ -221,25 +221,24 @@ def train(task: EpuckTask, settings: PpoSettings, seed: int, verbose: int = 0, c
     if start_from is not None:
         model = PPO.load(start_from, env=envs, device="cpu", verbose=verbose)
         model.set_random_seed(seed)
-        model.learn(total_timesteps=settings.steps, progress_bar=False, callback=callback,
-                    reset_num_timesteps=True)
-        envs.close()
-        return model
-    model = PPO(
-        "CnnPolicy",
-        envs,
-        n_steps=settings.n_steps,
-        batch_size=settings.batch_size,
-        n_epochs=settings.n_epochs,
-        learning_rate=LinearSchedule(settings.learning_rate, 0.0, 1.0),
-        clip_range=settings.clip_range,
-        ent_coef=settings.ent_coef,
-        gamma=settings.gamma,
-        seed=seed,
-        device="cpu",
-        verbose=verbose,
-    )
-    model.learn(total_timesteps=settings.steps, progress_bar=False, callback=callback)
+    else:
+        model = PPO(
+            "CnnPolicy",
+            envs,
+            n_steps=settings.n_steps,
+            batch_size=settings.batch_size,
+            n_epochs=settings.n_epochs,
+            learning_rate=LinearSchedule(settings.learning_rate, 0.0, 1.0),
+            clip_range=settings.clip_range,
+            ent_coef=settings.ent_coef,
+            gamma=settings.gamma,
+            seed=seed,
+            device="cpu",
+            verbose=verbose,
+        )
+    # a fine-tuning counts its steps from 0 too: its learning rate decays over them anew
+    model.learn(total_timesteps=settings.steps, progress_bar=False, callback=callback,
+                reset_num_timesteps=True)
     envs.close()
     return model
 

@@ -515,10 +515,10 @@ class TreeChanges:
     kept_leaves: int
     pruned_leaves: int
     regrown_leaves: int
-    tests_kept: int = 0
+    tests_kept: int
     """The distinct tests of the new tree that the old one asked too, anywhere in it: where
     the tree still looks, even where the paths to it changed."""
-    tests_new: int = 0
+    tests_new: int
     """The distinct tests of the new tree the old one never asked."""
 
     def to_dict(self) -> dict:
